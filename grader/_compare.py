@@ -1,0 +1,129 @@
+"""Comparisons of captured outputs (pure numpy): which samples a check looks at, the slack each
+sample gets, and the position-tolerant image compare."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._oracle import Lighting
+
+# One 8-bit step is 1/255; correct rewrites differ from the reference by ~2e-5 on llvmpipe.
+BASE_TOLERANCE = 1.5 / 255
+# Slack per unit of sensitivity (colour change under the oracle's perturbations).
+SENSITIVITY_FACTOR = 3.0
+# A sample whose colour moves more than this under the perturbations sits on a branch of the
+# formula (or under a very high shininess): it cannot be judged and is left out.
+UNSTABLE = 0.02
+POSITION_TOLERANCE = 1e-4
+# Fraction of a check's samples that must agree for the check to pass.
+PASS_FRACTION = 0.998
+# Image compare: a pixel matches if a pixel within 1 px in the other image is within this.
+PIXEL_THRESHOLD = 8
+IMAGE_PASS_FRACTION = 0.995
+
+
+def sample_mask(where: str, lighting: Lighting) -> np.ndarray:
+    """Samples where a check's subject matters, from the reference's separate terms."""
+    if where == "all":
+        return np.ones(len(lighting.n_dot_l), dtype=bool)
+    if where == "lit":
+        return lighting.n_dot_l > 0.1
+    if where == "diffuse":
+        return lighting.diffuse.max(axis=1) > 0.05
+    if where == "specular":
+        return lighting.specular.max(axis=1) > 0.02
+    if where == "shadow":
+        return lighting.n_dot_l < -0.05
+    raise ValueError(f"unknown sample selector {where!r}")
+
+
+def stable_mask(lighting: Lighting) -> np.ndarray:
+    return lighting.sensitivity <= UNSTABLE
+
+
+def color_tolerance(lighting: Lighting) -> np.ndarray:
+    return BASE_TOLERANCE + SENSITIVITY_FACTOR * lighting.sensitivity
+
+
+@dataclass(frozen=True)
+class SampleCompare:
+    """Per-sample verdicts for one object in one state."""
+
+    ok: np.ndarray  # (k,) bool, over the selected samples
+    error: np.ndarray  # (k,) float, inf where the student wrote NaN/Inf
+    index: np.ndarray  # (k,) vertex indices of the selected samples
+    left_out: int  # selected samples too unstable to judge
+
+
+def compare_colors(
+    student: np.ndarray, reference: np.ndarray, lighting: Lighting, where: str
+) -> SampleCompare:
+    selected = sample_mask(where, lighting)
+    stable = stable_mask(lighting)
+    index = np.flatnonzero(selected & stable)
+    # The framebuffer is UNORM: what lies outside [0, 1] is never seen, so a shader that clamps
+    # its colour is as right as one that does not.
+    error = np.abs(np.clip(student[index], 0, 1) - np.clip(reference[index], 0, 1)).max(axis=1)
+    error = np.where(np.isfinite(error), error, np.inf)
+    ok = error <= color_tolerance(lighting)[index]
+    return SampleCompare(ok, error, index, int(np.count_nonzero(selected & ~stable)))
+
+
+def compare_positions(student: np.ndarray, reference: np.ndarray) -> SampleCompare:
+    error = np.abs(student - reference).max(axis=1)
+    error = np.where(np.isfinite(error), error, np.inf)
+    tolerance = POSITION_TOLERANCE * (1.0 + np.abs(reference[:, 3]))
+    return SampleCompare(error <= tolerance, error, np.arange(len(error)), 0)
+
+
+def partial_credit(points: float, ok_fraction: float, pass_fraction: float = PASS_FRACTION) -> float:
+    """Full points when the check passes; otherwise at most half, in proportion to what agrees,
+    so that any failed check costs at least half its points."""
+    if ok_fraction >= pass_fraction:
+        return points
+    return round(points * 0.5 * ok_fraction, 2)
+
+
+def _neighbour_min_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For each pixel of a, the smallest max-channel difference to a pixel of b within 1 px."""
+    h, w, _ = a.shape
+    padded = np.pad(b.astype(np.int16), ((1, 1), (1, 1), (0, 0)), mode="edge")
+    a16 = a.astype(np.int16)
+    best = np.full((h, w), 255, dtype=np.int16)
+    for dy in range(3):
+        for dx in range(3):
+            diff = np.abs(a16 - padded[dy : dy + h, dx : dx + w]).max(axis=2)
+            np.minimum(best, diff, out=best)
+    return best
+
+
+@dataclass(frozen=True)
+class ImageCompare:
+    mismatch_fraction: float
+    mask: np.ndarray  # (h, w) bool, pixels that match in neither direction's tolerance
+
+    @property
+    def ok_fraction(self) -> float:
+        return 1.0 - self.mismatch_fraction
+
+
+def compare_images(student: np.ndarray, reference: np.ndarray) -> ImageCompare:
+    """Position-tolerant compare, both ways (as in the Khronos CTS's threshold/position-deviation
+    compare): a pixel fails if no pixel within 1 px of it in the other image is within
+    PIXEL_THRESHOLD."""
+    forward = _neighbour_min_error(student, reference) > PIXEL_THRESHOLD
+    backward = _neighbour_min_error(reference, student) > PIXEL_THRESHOLD
+    mask = forward | backward
+    return ImageCompare(float(mask.mean()), mask)
+
+
+def difference_image(student: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """What the student sees: the reference, greyed, with mismatching pixels in red."""
+    grey = reference.astype(np.float32).mean(axis=2, keepdims=True)
+    out = np.repeat(grey * 0.35 + 90, 3, axis=2)
+    strength = np.abs(student.astype(np.int16) - reference.astype(np.int16)).max(axis=2)
+    red = np.clip(120 + strength, 0, 255)
+    out[mask] = np.stack([red[mask], np.zeros_like(red[mask]), np.zeros_like(red[mask])], axis=1)
+    return out.astype(np.uint8)

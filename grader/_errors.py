@@ -1,0 +1,50 @@
+"""Exceptions of the grader.
+
+A student's faults (a shader that does not compile, loops, or writes NaN) are *results* and never
+raised past the grading call. What is raised is either the caller's fault or the grader's:
+
+    GraderError
+    ├── UsageError            the caller asked for something that cannot be done
+    │   ├── UnknownExercise
+    │   ├── InvalidWidget     widget values of the wrong shape, type or range
+    │   └── InvalidSubmission empty, binary, non-UTF-8 or oversized source
+    ├── SceneError            a scene, exercise or model file is broken (a teacher's edit)
+    └── GLError               the GL driver misbehaved (no context, a GL error after a call)
+
+`GradingTimeout` is internal: it stops the work when a submission runs past its time limit and
+is turned into a timeout result.
+"""
+
+from __future__ import annotations
+
+
+class GraderError(Exception):
+    """Base of every error the grader raises."""
+
+
+class UsageError(GraderError):
+    """The caller's request cannot be carried out; the message says why in one line."""
+
+
+class UnknownExercise(UsageError):
+    pass
+
+
+class InvalidWidget(UsageError):
+    pass
+
+
+class InvalidSubmission(UsageError):
+    pass
+
+
+class SceneError(GraderError):
+    pass
+
+
+class GLError(GraderError):
+    pass
+
+
+class GradingTimeout(Exception):
+    """Raised inside the grading loop when the submission's deadline has passed."""

@@ -1,0 +1,565 @@
+"""The library's entry point: source in -> compiled program -> scene variants -> captured
+outputs -> comparisons -> scores and feedback -> Report.
+
+A `Grader` holds one GL context, the scene, the exercises, the reference programs and their
+outputs, so that a process grading many submissions computes the reference side once.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ._compare import (
+    ImageCompare,
+    SampleCompare,
+    compare_colors,
+    compare_images,
+    compare_positions,
+    difference_image,
+    partial_credit,
+)
+from ._errors import GradingTimeout
+from ._exercises import Check, Exercise, load_exercises, select, variant_states
+from ._gl import GLContext, Program, ShaderBuildError
+from ._host import LightSpace, LightUniforms, find_light_uniforms, make_draw
+from ._judge import judge_floor_wall_material, judge_keys, judge_light_uniforms
+from ._mistakes import Mistake, load_mistakes
+from ._model import Material
+from ._oracle import Lighting, evaluate
+from ._report import (
+    STATUS_COMPILE_ERROR,
+    STATUS_GRADED,
+    STATUS_TIMEOUT,
+    CheckResult,
+    CompileResult,
+    ExerciseResult,
+    Finding,
+    MistakeMatch,
+    Report,
+)
+from ._scene import OBJECTS, HostState, Scene
+from ._settings import Settings
+from ._source import Source, explain_build_error, interface_findings
+from ._widget import Widget
+
+# Stands for "any floor/wall material" in the canonical state of Patricio's draw.
+_ANY_MATERIAL = Material("any", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+# A named mistake must match the student's outputs on this fraction of the failing samples.
+MISTAKE_AGREEMENT = 0.9
+_CACHE_ENTRIES = 400
+# A student's draw this much slower than the reference's (and at least SLOW_CAPTURE_S) is a loop.
+SLOW_FACTOR = 30.0
+SLOW_CAPTURE_S = 0.02
+
+
+class _LRU(OrderedDict[Hashable, Any]):
+    """A small bounded cache for reference outputs shared across submissions."""
+
+    def get_or_make(self, key: Hashable, make: Callable[[], Any]) -> Any:
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        value = make()
+        self[key] = value
+        if len(self) > _CACHE_ENTRIES:
+            self.popitem(last=False)
+        return value
+
+
+def _canonical(state: HostState, obj: str) -> HostState:
+    """The part of a host state that one object's draw depends on, so that exercises that
+    differ only on the floor and wall share Patricio's captures."""
+    state = replace(state, label="", variant="")
+    if obj == "figure":
+        return replace(state, floor_wall_material=_ANY_MATERIAL)
+    return replace(
+        state,
+        model_rotation=None,
+        model_scale=(1.0, 1.0, 1.0),
+        model_ambient=None,
+        model_specular=None,
+        model_shininess=None,
+    )
+
+
+@dataclass
+class _Run:
+    """One program graded on one exercise: where captures come from and the evidence kept for
+    naming a mistake."""
+
+    program: Program
+    lights: LightUniforms
+    space: LightSpace
+    failed_samples: list[tuple[HostState, str, str, np.ndarray]] = field(default_factory=list)
+    """(state, object, quantity, vertex indices) where the student's outputs are wrong."""
+    non_finite: dict[tuple[str, str], int] = field(default_factory=dict)
+    fastest_figure_capture_s: float = float("inf")
+    """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
+    images: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+class Grader:
+    """Grades vertex shaders on the lab's exercises. Not thread-safe: one per process."""
+
+    def __init__(self, settings: Settings | None = None, gl: GLContext | None = None) -> None:
+        self.settings = settings or Settings()
+        self.scene = Scene.load(self.settings.scenes_dir, self.settings.model_path)
+        self.exercises = load_exercises(self.settings.scenes_dir, self.settings.reference_dir)
+        self.mistakes: tuple[Mistake, ...] = load_mistakes(
+            self.settings.scenes_dir, self.settings.reference_dir
+        )
+        self._gl = gl
+        self._pinned: set[str] = set()
+        self._reference: _LRU = _LRU()
+        self._lighting: _LRU = _LRU()
+        self._states: _LRU = _LRU()
+        self._fastest_reference_s = float("inf")
+
+    @property
+    def gl(self) -> GLContext:
+        if self._gl is None:
+            self._gl = GLContext(self.settings.image_size)
+        return self._gl
+
+    def close(self) -> None:
+        if self._gl is not None:
+            self._gl.release()
+            self._gl = None
+
+    def __enter__(self) -> Grader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- the reference side, computed once per process -------------------------------------
+
+    def _pinned_program(self, source: str) -> Program:
+        program = self.gl.compile(source)
+        self._pinned.add(source)
+        return program
+
+    def states(self, exercise: Exercise, widget: Widget) -> list[HostState]:
+        key = (
+            exercise.number,
+            self.settings.seed,
+            widget.floor_wall_material,
+            tuple(sorted((widget.key_moves or {}).items())),
+        )
+        return self._states.get_or_make(
+            key,
+            lambda: variant_states(
+                exercise, self.scene, self.settings.seed, widget.floor_wall_material, widget.key_moves
+            ),
+        )
+
+    def lighting(self, state: HostState, obj: str) -> Lighting:
+        key = (_canonical(state, obj), obj)
+        return self._lighting.get_or_make(key, lambda: evaluate(self.scene, state, obj))
+
+    def _capture_pinned(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
+        program = self._pinned_program(source)
+        lights = find_light_uniforms(program.interface, self.scene)
+        key = (program.key, _canonical(state, obj), obj)
+
+        def capture() -> tuple[np.ndarray, np.ndarray]:
+            started = time.perf_counter()
+            out = self.gl.capture(program, make_draw(program.interface, self.scene, state, obj, lights))
+            if obj == "figure":
+                self._fastest_reference_s = min(self._fastest_reference_s, time.perf_counter() - started)
+            return out
+
+        return self._reference.get_or_make(key, capture)
+
+    # ---- grading -----------------------------------------------------------------------------
+
+    def grade(
+        self, source: Source, exercises: Sequence[int] | None = None, widget: Widget | None = None
+    ) -> Report:
+        """Grades `source` on `exercises` (all when None). Student faults are results."""
+        widget = widget or Widget()
+        chosen = select(self.exercises, list(exercises) if exercises else None)
+        timing: dict[str, float] = {}
+        started = time.perf_counter()
+        deadline = started + self.settings.time_limit_s
+        max_score = sum(e.max_score for e in chosen)
+        driver = self.gl.info
+        try:
+            program = self.gl.compile(source.text)
+        except ShaderBuildError as error:
+            compile_result = explain_build_error(source.text, error)
+            timing["total"] = time.perf_counter() - started
+            return Report(
+                score=0.0,
+                max_score=max_score,
+                status=STATUS_COMPILE_ERROR,
+                compile=compile_result,
+                exercises=[
+                    _not_graded(e, "The shader does not compile; nothing was graded.") for e in chosen
+                ],
+                seed=self.settings.seed,
+                driver=driver,
+                timing=timing,
+            )
+        timing["compile"] = time.perf_counter() - started
+        lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
+        findings = interface_findings(
+            program.interface, self.scene.names, self._set_uniforms(program, lights)
+        )
+        results: list[ExerciseResult] = []
+        status = STATUS_GRADED
+        images: dict[str, np.ndarray] = {}
+        try:
+            for exercise in chosen:
+                result, run = self._grade_exercise(exercise, program, lights, widget, deadline)
+                results.append(result)
+                findings.extend(_non_finite_findings(exercise, run))
+                images.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
+        except GradingTimeout:
+            status = STATUS_TIMEOUT
+            limit = self.settings.time_limit_s
+            message = (
+                f"Grading stopped at the time limit ({limit:g} s). The shader is far too slow "
+                "per vertex: look for a loop that never ends or runs very many times."
+            )
+            done = {r.exercise for r in results}
+            results.extend(_not_graded(e, message, STATUS_TIMEOUT) for e in chosen if e.number not in done)
+            findings.append(Finding("timeout", message))
+        finally:
+            if program.source not in self._pinned:
+                self.gl.forget(program)
+        timing["total"] = time.perf_counter() - started
+        return Report(
+            score=round(sum(r.score for r in results), 2),
+            max_score=max_score,
+            status=status,
+            compile=CompileResult(ok=True),
+            exercises=results,
+            findings=findings,
+            seed=self.settings.seed,
+            driver=driver,
+            timing=timing,
+            images=images,
+        )
+
+    def _set_uniforms(self, program: Program, lights: LightUniforms) -> set[str]:
+        names = {"proj", "view", "TG", *self.scene.names.normal_matrix}
+        names.update(n for n in (lights.position, lights.color, lights.ambient) if n)
+        return {n for n in names if n in program.interface.uniforms}
+
+    def _grade_exercise(
+        self,
+        exercise: Exercise,
+        program: Program,
+        lights: LightUniforms,
+        widget: Widget,
+        deadline: float,
+    ) -> tuple[ExerciseResult, _Run]:
+        states = self.states(exercise, widget)
+        if lights.ambient is None:
+            # A shader may keep llumAmbient a constant (the handout makes the uniform optional):
+            # the program then has no ambient to set, and the reference uses the skeleton's.
+            states = [replace(s, ambient_light=self.scene.ambient_light) for s in states]
+        if lights.position is None:
+            spaces: list[LightSpace] = ["SCA"]
+        elif widget.light_position_space is not None:
+            spaces = [widget.light_position_space]  # type: ignore[list-item]
+        else:
+            spaces = ["SCA", "SCO"]
+        best: tuple[ExerciseResult, _Run] | None = None
+        for space in spaces:
+            run = _Run(program, lights, space)
+            result = self._evaluate(exercise, states, run, widget, deadline)
+            if best is None or result.score > best[0].score:
+                best = (result, run)
+            if result.score >= result.max_score:
+                break
+        assert best is not None
+        result, run = best
+        if lights.position is not None:
+            how = "stated" if widget.light_position_space else "detected"
+            result.light_position_space = f"{run.space} ({how})"
+        if result.score < result.max_score:
+            # How the shader behaves (NaN, a loop the driver cut short) is the root cause when
+            # seen; otherwise the library names what the outputs match.
+            result.mistake = (
+                self._loop_mistake(run)
+                or (self._name_mistake(exercise, run, deadline) if run.failed_samples else None)
+                or self._nan_mistake(run)
+                or _judged_mistake(result)
+            )
+        return result, run
+
+    def _student_capture(
+        self,
+        run: _Run,
+        state: HostState,
+        obj: str,
+        deadline: float,
+        memo: dict[Hashable, tuple[np.ndarray, np.ndarray]],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        key = (_canonical(state, obj), obj)
+        if key not in memo:
+            if time.perf_counter() > deadline:
+                raise GradingTimeout
+            draw = make_draw(run.program.interface, self.scene, state, obj, run.lights, run.space)
+            started = time.perf_counter()
+            memo[key] = self.gl.capture(run.program, draw)
+            if obj == "figure":
+                elapsed = time.perf_counter() - started
+                run.fastest_figure_capture_s = min(run.fastest_figure_capture_s, elapsed)
+            colors, positions = memo[key]
+            bad = int(
+                np.count_nonzero(~np.isfinite(colors).all(axis=1) | ~np.isfinite(positions).all(axis=1))
+            )
+            if bad:
+                where = (obj, state.label)
+                run.non_finite[where] = max(run.non_finite.get(where, 0), bad)
+        return memo[key]
+
+    def _evaluate(
+        self, exercise: Exercise, states: list[HostState], run: _Run, widget: Widget, deadline: float
+    ) -> ExerciseResult:
+        memo: dict[Hashable, tuple[np.ndarray, np.ndarray]] = {}
+        checks: list[CheckResult] = []
+        left_out = 0
+        for check in exercise.checks:
+            if check.kind == "floor_wall_material":
+                checks.append(judge_floor_wall_material(check, widget, self.scene))
+            elif check.kind == "keys":
+                checks.append(judge_keys(check, widget, exercise))
+            elif check.kind == "light_uniforms":
+                checks.append(judge_light_uniforms(check, run.lights))
+            elif check.kind == "image":
+                checks.append(self._image_check(exercise, check, states, run, deadline))
+            else:
+                result, skipped = self._capture_check(exercise, check, states, run, deadline, memo)
+                checks.append(result)
+                left_out += skipped
+        return ExerciseResult(
+            exercise=exercise.number,
+            title=exercise.title,
+            score=round(sum(c.score for c in checks), 2),
+            max_score=exercise.max_score,
+            checks=checks,
+            samples_left_out=left_out,
+        )
+
+    def _capture_check(
+        self,
+        exercise: Exercise,
+        check: Check,
+        states: list[HostState],
+        run: _Run,
+        deadline: float,
+        memo: dict[Hashable, Any],
+    ) -> tuple[CheckResult, int]:
+        ok = total = left_out = 0
+        worst: tuple[float, HostState, str, int, np.ndarray, np.ndarray] | None = None
+        failing: list[tuple[HostState, str, str, np.ndarray]] = []
+        objects = OBJECTS if check.quantity == "position" else check.objects
+        for state in (s for s in states if s.variant in check.variants):
+            for obj in objects:
+                student = self._student_capture(run, state, obj, deadline, memo)
+                reference = self._capture_pinned(exercise.reference_source, state, obj)
+                compared: SampleCompare
+                if check.quantity == "position":
+                    compared = compare_positions(student[1], reference[1])
+                    got, want = student[1], reference[1]
+                else:
+                    compared = compare_colors(
+                        student[0], reference[0], self.lighting(state, obj), check.where
+                    )
+                    got, want = student[0], reference[0]
+                ok += int(np.count_nonzero(compared.ok))
+                total += len(compared.ok)
+                left_out += compared.left_out
+                if not compared.ok.all():
+                    bad = compared.index[~compared.ok]
+                    failing.append((state, obj, check.quantity, bad))
+                    errors = compared.error[~compared.ok]
+                    i = int(np.argmax(errors))
+                    if worst is None or errors[i] > worst[0]:
+                        worst = (float(errors[i]), state, obj, int(bad[i]), got[bad[i]], want[bad[i]])
+        fraction = ok / total if total else 1.0
+        score = partial_credit(check.points, fraction)
+        passed = score >= check.points
+        details: dict[str, Any] = {"samples": total, "agree": ok, "left_out": left_out}
+        message = ""
+        if not passed:
+            run.failed_samples.extend(failing)
+            message = check.message
+            if worst is not None:
+                details["worst"] = self._describe_sample(worst)
+                where, want, got = details["worst"]["where"], _fmt(worst[5]), _fmt(worst[4])
+                message += f" For example {where}: expected {want}, got {got}."
+        return CheckResult(check.name, check.title, score, check.points, passed, message, details), left_out
+
+    def _describe_sample(
+        self, worst: tuple[float, HostState, str, int, np.ndarray, np.ndarray]
+    ) -> dict[str, Any]:
+        _, state, obj, index, got, want = worst
+        if obj == "figure":
+            material = self.scene.figure.materials[int(self.scene.figure.material_index[index])].name
+            place = f"Patricio's vertex {index} (material {material})"
+        else:
+            place = f"the {obj}'s vertex {index}"
+        return {
+            "where": f"{place}, {state.describe()}",
+            "object": obj,
+            "vertex": index,
+            "variant": state.label,
+            "expected": want.tolist(),
+            "got": got.tolist(),
+        }
+
+    def _image_check(
+        self, exercise: Exercise, check: Check, states: list[HostState], run: _Run, deadline: float
+    ) -> CheckResult:
+        state = next(s for s in states if s.variant in check.variants)
+        if time.perf_counter() > deadline:
+            raise GradingTimeout
+        student = self._render(run.program, state, run.lights, run.space)
+        reference = self._reference.get_or_make(
+            ("image", exercise.reference_source, _canonical(state, "image")),
+            lambda: self._render(
+                self._pinned_program(exercise.reference_source),
+                state,
+                find_light_uniforms(self._pinned_program(exercise.reference_source).interface, self.scene),
+                "SCA",
+            ),
+        )
+        compared: ImageCompare = compare_images(student, reference)
+        run.images.update(
+            student=student,
+            reference=reference,
+            difference=difference_image(student, reference, compared.mask),
+        )
+        score = partial_credit(check.points, compared.ok_fraction, 0.995)
+        passed = score >= check.points
+        message = "" if passed else f"{check.message} {compared.mismatch_fraction:.1%} of the pixels differ."
+        return CheckResult(
+            check.name,
+            check.title,
+            score,
+            check.points,
+            passed,
+            message,
+            {"mismatch_fraction": round(compared.mismatch_fraction, 5), "variant": state.label},
+        )
+
+    def _render(
+        self, program: Program, state: HostState, lights: LightUniforms, space: LightSpace
+    ) -> np.ndarray:
+        draws = [make_draw(program.interface, self.scene, state, obj, lights, space) for obj in OBJECTS]
+        return self.gl.render(program, draws, self.scene.clear_color)
+
+    def _name_mistake(self, exercise: Exercise, run: _Run, deadline: float) -> MistakeMatch | None:
+        """The known mistake whose outputs the student's match best on the failing samples."""
+        best: MistakeMatch | None = None
+        memo: dict[Hashable, Any] = {}
+        for mistake in self.mistakes:
+            source = mistake.source_for(exercise)
+            if source is None or time.perf_counter() > deadline:
+                continue
+            agree = total = 0
+            for state, obj, quantity, index in run.failed_samples:
+                student = self._student_capture(run, state, obj, deadline, memo)
+                theirs = self._capture_pinned(source, state, obj)
+                if quantity == "position":
+                    compared = compare_positions(student[1][index], theirs[1][index])
+                else:
+                    lighting = _subset(self.lighting(state, obj), index)
+                    compared = compare_colors(student[0][index], theirs[0][index], lighting, "all")
+                agree += int(np.count_nonzero(compared.ok))
+                total += len(compared.ok)
+            fraction = round(agree / total, 4) if total else 0.0
+            if fraction < MISTAKE_AGREEMENT:
+                continue
+            if best is None or fraction > best.agreement:
+                best = MistakeMatch(mistake.id, mistake.title, mistake.message, fraction)
+            elif fraction == best.agreement and mistake.id != best.id and mistake.id not in best.alternatives:
+                # Some mistakes give the same outputs (reflect(L, N) and a flipped V both negate
+                # R.V); the outputs cannot tell them apart, so both are named.
+                best.alternatives.append(mistake.id)
+        return best
+
+    @staticmethod
+    def _nan_mistake(run: _Run) -> MistakeMatch | None:
+        if not run.non_finite:
+            return None
+        return MistakeMatch(
+            "nan_output",
+            "The shader writes NaN or Inf",
+            "Some vertices get NaN or Inf (see the findings): an undefined operation such as "
+            "pow() of a negative base or normalize() of a zero vector.",
+            1.0,
+        )
+
+    def _loop_mistake(self, run: _Run) -> MistakeMatch | None:
+        """A loop the driver cut short is the cause of whatever else is wrong."""
+        if self._is_slow(run):
+            return MistakeMatch(
+                "endless_loop",
+                "The shader runs a very long loop",
+                f"Drawing Patricio took at least {run.fastest_figure_capture_s * 1000:.0f} ms, "
+                f"{run.fastest_figure_capture_s / self._fastest_reference_s:.0f}x the reference's: "
+                "a loop that never ends (the driver cuts it short) or runs far too many times.",
+                1.0,
+            )
+        return None
+
+    def _is_slow(self, run: _Run) -> bool:
+        limit = max(SLOW_CAPTURE_S, SLOW_FACTOR * self._fastest_reference_s)
+        return run.fastest_figure_capture_s != float("inf") and run.fastest_figure_capture_s > limit
+
+
+def _subset(lighting: Lighting, index: np.ndarray) -> Lighting:
+    return Lighting(
+        ambient=lighting.ambient[index],
+        diffuse=lighting.diffuse[index],
+        specular=lighting.specular[index],
+        n_dot_l=lighting.n_dot_l[index],
+        position=lighting.position[index],
+        sensitivity=lighting.sensitivity[index],
+    )
+
+
+def _judged_mistake(result: ExerciseResult) -> MistakeMatch | None:
+    """A mistake named by a check of the widget values (e.g. swapped keys)."""
+    for check in result.checks:
+        if not check.passed and "mistake" in check.details:
+            return MistakeMatch(check.details["mistake"], check.title, check.message, 1.0)
+    return None
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "(" + ", ".join("nan" if not np.isfinite(v) else f"{v:.3f}" for v in values) + ")"
+
+
+def _not_graded(exercise: Exercise, message: str, status: str = STATUS_COMPILE_ERROR) -> ExerciseResult:
+    checks = [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in exercise.checks]
+    return ExerciseResult(exercise.number, exercise.title, 0.0, exercise.max_score, checks, status=status)
+
+
+def _non_finite_findings(exercise: Exercise, run: _Run) -> list[Finding]:
+    findings = []
+    for (obj, label), count in sorted(run.non_finite.items()):
+        place = "Patricio" if obj == "figure" else f"the {obj}"
+        findings.append(
+            Finding(
+                "non_finite",
+                f"Exercise {exercise.number}: the shader writes NaN or Inf on {count} vertices of "
+                f"{place} ({label}). GLSL leaves pow(x, y) undefined for x < 0 and for x = 0 with "
+                "y <= 0, normalize() of a zero vector and inverse() of a singular matrix; guard "
+                "dot(R, V) < 0 before pow and check what you divide by.",
+                exercise.number,
+            )
+        )
+    return findings

@@ -1,0 +1,114 @@
+"""The independent reference model: the lab's lighting formula in float64 numpy.
+
+It is fed the same scene data as the GL programs and keeps the ambient, diffuse and specular
+terms apart, so that each check can look where its subject matters, and it measures how much each
+sample's colour moves under tiny perturbations of its inputs, so that each sample gets the slack
+it needs (or is left out when it sits on a branch of the formula).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._scene import HostState, Scene, mat_to_numpy
+
+# Perturbation of unit vectors and relative perturbation of the shininess used to measure
+# sensitivity: ~100x the float32 differences seen between correct rewrites (~1e-6).
+PERTURBATION = 1e-4
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Per-vertex reference values for one object in one host state."""
+
+    ambient: np.ndarray  # (n, 3)
+    diffuse: np.ndarray  # (n, 3)
+    specular: np.ndarray  # (n, 3)
+    n_dot_l: np.ndarray  # (n,)
+    position: np.ndarray  # (n, 4) clip coordinates
+    sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
+
+    @property
+    def color(self) -> np.ndarray:
+        return self.ambient + self.diffuse + self.specular
+
+
+def _normalize(v: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(v, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return v / length
+
+
+def phong_terms(
+    n: np.ndarray,
+    l: np.ndarray,  # noqa: E741 - the handout's name
+    v: np.ndarray,
+    matamb: np.ndarray,
+    matdiff: np.ndarray,
+    matspec: np.ndarray,
+    matshin: np.ndarray,
+    light_color: np.ndarray,
+    ambient_light: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ambient(), Difus() and Especular() of the handout, vectorised; vectors are unit length."""
+    ambient = ambient_light * matamb
+    ndl = np.sum(n * l, axis=-1)
+    diffuse = np.where((ndl > 0)[:, None], light_color * matdiff * ndl[:, None], 0.0)
+    r = 2.0 * ndl[:, None] * n - l
+    rdv = np.sum(r * v, axis=-1)
+    lit = (ndl >= 0) & (matshin != 0) & (rdv >= 0)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        shine = np.where(lit, np.power(np.where(lit, rdv, 1.0), matshin), 0.0)
+    specular = matspec * light_color * shine[:, None]
+    return ambient, diffuse, specular
+
+
+def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool = True) -> Lighting:
+    """The reference lighting of `obj` in `state`, in float64."""
+    arrays = {k: v.astype(np.float64) for k, v in state.attributes(scene, obj).items()}
+    view = mat_to_numpy(state.view(scene))
+    tg = mat_to_numpy(state.tg(scene, obj))
+    proj = mat_to_numpy(scene.proj())
+    model_view = view @ tg
+    vertices = np.c_[arrays["vertex"], np.ones(len(arrays["vertex"]))]
+    vert_sco = vertices @ model_view.T
+    normal_matrix = np.linalg.inv(model_view[:3, :3].T)
+    n = _normalize(arrays["normal"] @ normal_matrix.T)
+    light_sco = view @ np.array([*state.light_position, 1.0])
+    l = _normalize(light_sco[:3] - vert_sco[:, :3])  # noqa: E741
+    v = _normalize(-vert_sco[:, :3])
+    shin = arrays["matshin"][:, 0]
+    materials = (arrays["matamb"], arrays["matdiff"], arrays["matspec"])
+    lights = (np.array(state.light_color), np.array(state.ambient_light))
+
+    def terms(n_: np.ndarray, l_: np.ndarray, v_: np.ndarray, s_: np.ndarray) -> tuple[np.ndarray, ...]:
+        return phong_terms(n_, l_, v_, *materials, s_, *lights)
+
+    ambient, diffuse, specular = terms(n, l, v, shin)
+    color = ambient + diffuse + specular
+    sensitivity = np.zeros(len(color))
+    if with_sensitivity:
+        for axis in range(3):
+            for sign in (-1.0, 1.0):
+                step = np.zeros(3)
+                step[axis] = sign * PERTURBATION
+                for perturbed in (
+                    terms(_normalize(n + step), l, v, shin),
+                    terms(n, _normalize(l + step), v, shin),
+                    terms(n, l, _normalize(v + step), shin),
+                ):
+                    change = np.abs(sum(perturbed) - color).max(axis=1)
+                    sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+        for factor in (1.0 - PERTURBATION, 1.0 + PERTURBATION):
+            change = np.abs(sum(terms(n, l, v, shin * factor)) - color).max(axis=1)
+            sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+    return Lighting(
+        ambient=ambient,
+        diffuse=diffuse,
+        specular=specular,
+        n_dot_l=np.sum(n * l, axis=-1),
+        position=vertices @ (proj @ model_view).T,
+        sensitivity=sensitivity,
+    )

@@ -1,0 +1,207 @@
+"""The scene the skeleton program draws, and the host state one draw of it depends on.
+
+Matrices are computed the way the C++ program computes them, with glm (PyGLM) in float32.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pyglm import glm
+
+from ._errors import SceneError
+from ._model import Material, Model, read_obj
+
+Vec3 = tuple[float, float, float]
+OBJECTS = ("figure", "floor", "wall")
+
+
+def material_from(table: dict[str, Any], name: str) -> Material:
+    try:
+        return Material(
+            name=name,
+            amb=_vec3(table["amb"]),
+            diff=_vec3(table["diff"]),
+            spec=_vec3(table["spec"]),
+            shin=float(table["shin"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SceneError(f"material {name!r}: needs amb, diff, spec (3 numbers) and shin") from exc
+
+
+def _vec3(value: Any) -> Vec3:
+    x, y, z = (float(v) for v in value)
+    return (x, y, z)
+
+
+@dataclass(frozen=True)
+class ShaderNames:
+    """The names under which the program sets each thing, as students spell them."""
+
+    attributes: dict[str, int]
+    normal_matrix: tuple[str, ...]
+    light_position: tuple[str, ...]
+    light_color: tuple[str, ...]
+    ambient_light: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Patricio (or the project's figure), the floor and the wall, the camera and the light."""
+
+    figure: Model
+    floor_positions: np.ndarray
+    floor_normal: Vec3
+    wall_positions: np.ndarray
+    wall_normal: Vec3
+    default_floor_material: Material
+    reference_plastic: Material
+    light_position: Vec3
+    light_color: Vec3
+    ambient_light: Vec3
+    radius: float
+    fov_degrees: float
+    aspect: float
+    clear_color: Vec3
+    names: ShaderNames
+    model_path: Path
+
+    @classmethod
+    def load(cls, scenes_dir: Path, model_path: Path | None = None) -> Scene:
+        path = scenes_dir / "scene.toml"
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+            model_file = model_path or (scenes_dir / data["model"]["path"])
+            camera, light, fw, names = data["camera"], data["light"], data["floor_wall"], data["interface"]
+            return cls(
+                figure=read_obj(Path(model_file)),
+                floor_positions=np.array(fw["floor"]["vertices"], dtype=np.float32),
+                floor_normal=_vec3(fw["floor"]["normal"]),
+                wall_positions=np.array(fw["wall"]["vertices"], dtype=np.float32),
+                wall_normal=_vec3(fw["wall"]["normal"]),
+                default_floor_material=material_from(fw["material"], "floor/wall default"),
+                reference_plastic=material_from(fw["reference_plastic"], "blue plastic"),
+                light_position=_vec3(light["position"]),
+                light_color=_vec3(light["color"]),
+                ambient_light=_vec3(light["ambient"]),
+                radius=float(camera["radius"]),
+                fov_degrees=float(camera["fov_degrees"]),
+                aspect=float(camera["aspect"]),
+                clear_color=_vec3(camera["clear_color"]),
+                names=ShaderNames(
+                    attributes=dict(names["attributes"]),
+                    normal_matrix=tuple(names["normal_matrix_names"]),
+                    light_position=tuple(names["light_position_names"]),
+                    light_color=tuple(names["light_color_names"]),
+                    ambient_light=tuple(names["ambient_light_names"]),
+                ),
+                model_path=Path(model_file),
+            )
+        except (OSError, KeyError, TypeError, ValueError, tomllib.TOMLDecodeError) as exc:
+            raise SceneError(f"{path}: {exc}") from exc
+
+    @cached_property
+    def base_tg(self) -> glm.mat4:
+        """The skeleton's TG: scale to 2 units tall, centred at the origin (feet at y = -1)."""
+        low = self.figure.positions.min(axis=0).astype(np.float64)
+        high = self.figure.positions.max(axis=0).astype(np.float64)
+        centre = (low + high) / 2
+        scale = 2.0 / float(high[1] - low[1])
+        tg = glm.scale(glm.mat4(1.0), glm.vec3(scale))
+        return glm.translate(tg, -glm.vec3(*centre))
+
+    def proj(self) -> glm.mat4:
+        return glm.perspective(glm.radians(self.fov_degrees), self.aspect, self.radius, 3.0 * self.radius)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HostState:
+    """Everything the program sets for one draw of the scene: camera, model transform,
+    materials and light. Exercises derive their variants as host states."""
+
+    label: str = "default"
+    variant: str = "default"
+    angle_y: float = 0.0
+    angle_x: float = 0.0
+    model_rotation: tuple[float, Vec3] | None = None  # (degrees, axis)
+    model_scale: Vec3 = (1.0, 1.0, 1.0)
+    figure_specular: bool = True
+    model_ambient: tuple[Vec3, ...] | None = None  # per figure material
+    model_specular: tuple[Vec3, ...] | None = None
+    model_shininess: tuple[float, ...] | None = None
+    floor_wall_material: Material
+    light_position: Vec3 = (1.0, 1.0, 1.0)  # always in SCA
+    light_color: Vec3 = (0.8, 0.8, 0.8)
+    ambient_light: Vec3 = (0.2, 0.2, 0.2)
+
+    def view(self, scene: Scene) -> glm.mat4:
+        view = glm.translate(glm.mat4(1.0), glm.vec3(0.0, 0.0, -2.0 * scene.radius))
+        view = glm.rotate(view, glm.radians(self.angle_x), glm.vec3(1.0, 0.0, 0.0))
+        return glm.rotate(view, -glm.radians(self.angle_y), glm.vec3(0.0, 1.0, 0.0))
+
+    def tg(self, scene: Scene, obj: str) -> glm.mat4:
+        if obj != "figure":
+            return glm.mat4(1.0)
+        extra = glm.mat4(1.0)
+        if self.model_rotation is not None:
+            angle, axis = self.model_rotation
+            extra = glm.rotate(extra, glm.radians(angle), glm.normalize(glm.vec3(*axis)))
+        extra = glm.scale(extra, glm.vec3(*self.model_scale))
+        return extra * scene.base_tg
+
+    def attributes(self, scene: Scene, obj: str) -> dict[str, np.ndarray]:
+        """Per-vertex arrays the program uploads for `obj` (float32, one row per vertex)."""
+        if obj == "figure":
+            model = scene.figure
+            arrays = model.material_arrays()
+            index = model.material_index
+            if self.model_ambient is not None:
+                arrays["matamb"] = np.array(self.model_ambient, dtype=np.float32)[index]
+            if self.model_specular is not None:
+                arrays["matspec"] = np.array(self.model_specular, dtype=np.float32)[index]
+            if self.model_shininess is not None:
+                arrays["matshin"] = np.array(self.model_shininess, dtype=np.float32)[index]
+            if not self.figure_specular:
+                arrays["matspec"] = np.zeros_like(arrays["matspec"])
+            arrays["vertex"] = model.positions
+            arrays["normal"] = model.normals
+        else:
+            positions = scene.floor_positions if obj == "floor" else scene.wall_positions
+            normal = scene.floor_normal if obj == "floor" else scene.wall_normal
+            n = positions.shape[0]
+            m = self.floor_wall_material
+            spec = m.spec if self.figure_specular else (0.0, 0.0, 0.0)
+            arrays = {
+                "vertex": positions,
+                "normal": np.tile(np.array(normal, dtype=np.float32), (n, 1)),
+                "matamb": np.tile(np.array(m.amb, dtype=np.float32), (n, 1)),
+                "matdiff": np.tile(np.array(m.diff, dtype=np.float32), (n, 1)),
+                "matspec": np.tile(np.array(spec, dtype=np.float32), (n, 1)),
+                "matshin": np.full(n, m.shin, dtype=np.float32),
+            }
+        arrays["matshin"] = arrays["matshin"].reshape(-1, 1)
+        return arrays
+
+    def light_position_sco(self, scene: Scene) -> Vec3:
+        p = self.view(scene) * glm.vec4(*self.light_position, 1.0)
+        return (p.x, p.y, p.z)
+
+    def describe(self) -> str:
+        parts = [self.label]
+        if self.angle_y or self.angle_x:
+            parts.append(f"camera angleY {self.angle_y:.0f}°, angleX {self.angle_x:.0f}°")
+        if self.model_rotation is not None:
+            parts.append(f"model rotated {self.model_rotation[0]:.0f}°")
+        if self.model_scale != (1.0, 1.0, 1.0):
+            parts.append("scale (" + ", ".join(f"{s:.2f}" for s in self.model_scale) + ")")
+        return "; ".join(parts)
+
+
+def mat_to_numpy(m: glm.mat4 | glm.mat3) -> np.ndarray:
+    """glm matrix as a numpy array in mathematical layout (row i, column j)."""
+    return np.array(m, dtype=np.float64)

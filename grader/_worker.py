@@ -1,0 +1,138 @@
+"""Grading in worker processes, never in the caller's: each worker makes its own EGL context
+after it starts (a context must never exist before a fork), keeps a warm Grader across jobs, and
+is killed and replaced when a job runs past its wall-clock limit or crashes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass, field
+from typing import Any
+
+from pebble import ProcessExpired, ProcessPool
+
+from ._exercises import load_exercises, select
+from ._report import STATUS_ERROR, STATUS_TIMEOUT, CheckResult, CompileResult, ExerciseResult, Finding, Report
+from ._settings import Settings
+from ._source import Source
+from ._widget import parse_widget
+
+# Time a worker gets past the grading's own deadline before it is killed: the deadline is
+# checked between draws, so only a draw that never returns needs the kill.
+KILL_GRACE_S = 5.0
+
+
+@dataclass(frozen=True)
+class GradeJob:
+    """Everything one grading needs, in picklable form."""
+
+    source: Source
+    exercises: tuple[int, ...] = ()
+    widget: dict[str, Any] = field(default_factory=dict)
+
+
+_grader: Any = None
+
+
+def _start_worker(settings: Settings) -> None:
+    global _grader
+    from ._grade import Grader
+
+    cache = settings.scenes_dir.parent / ".cache" / "mesa"
+    cache.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(cache))
+    _grader = Grader(settings)
+
+
+def _run_job(job: GradeJob) -> Report:
+    assert _grader is not None
+    return _grader.grade(job.source, job.exercises or None, parse_widget(job.widget or None))
+
+
+def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:
+    """The answer for a job whose worker was killed or died: every exercise at 0, saying why."""
+    exercises = select(
+        load_exercises(settings.scenes_dir, settings.reference_dir), list(job.exercises) or None
+    )
+    results = [
+        ExerciseResult(
+            e.number,
+            e.title,
+            0.0,
+            e.max_score,
+            [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in e.checks],
+            status=status,
+        )
+        for e in exercises
+    ]
+    return Report(
+        score=0.0,
+        max_score=sum(e.max_score for e in exercises),
+        status=status,
+        compile=CompileResult(ok=True),
+        exercises=results,
+        findings=[Finding(status, message)],
+        seed=settings.seed,
+    )
+
+
+class WorkerPool:
+    """A pool of warm grading workers. `jobs` workers (default: one per core), each replaced
+    after `max_tasks` jobs, after a timeout, or after a crash."""
+
+    def __init__(
+        self,
+        settings: Settings,
+        jobs: int | None = None,
+        max_tasks: int = 200,
+        kill_grace_s: float = KILL_GRACE_S,
+    ) -> None:
+        self.settings = settings
+        self.kill_grace_s = kill_grace_s
+        self._pool = ProcessPool(
+            max_workers=jobs or os.cpu_count() or 1,
+            max_tasks=max_tasks,
+            initializer=_start_worker,
+            initargs=(settings,),
+            context=multiprocessing.get_context("spawn"),
+        )
+
+    def submit(self, job: GradeJob) -> Any:
+        limit = self.settings.time_limit_s + self.kill_grace_s
+        return self._pool.schedule(_run_job, args=(job,), timeout=limit)
+
+    def result(self, job: GradeJob, future: Any) -> Report:
+        """The job's report; a timeout or a crash becomes a report too, never an exception."""
+        try:
+            return future.result()
+        except FutureTimeout:
+            return failure_report(
+                self.settings,
+                job,
+                STATUS_TIMEOUT,
+                f"Grading stopped at the time limit ({self.settings.time_limit_s:g} s): a draw "
+                "never finished. Look for a loop that never ends.",
+            )
+        except ProcessExpired as exc:
+            return failure_report(
+                self.settings,
+                job,
+                STATUS_ERROR,
+                f"The grading worker died (exit code {exc.exitcode}) while running this shader, "
+                "e.g. the driver crashed or memory ran out. The shader was not graded.",
+            )
+
+    def grade(self, job: GradeJob) -> Report:
+        return self.result(job, self.submit(job))
+
+    def close(self) -> None:
+        self._pool.close()
+        self._pool.join()
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._pool.stop()
+        self._pool.join()

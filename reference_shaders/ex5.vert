@@ -1,0 +1,55 @@
+#version 330 core
+// Reference for exercise 5: light position and colours are uniforms set by the program.
+// Everything is computed per vertex in SCO (eye space).
+
+in vec3 vertex;
+in vec3 normal;
+
+in vec3 matamb;
+in vec3 matdiff;
+in vec3 matspec;
+in float matshin;
+
+uniform mat4 proj;
+uniform mat4 view;
+uniform mat4 TG;
+
+// Light source values, set by the program.
+uniform vec3 llumAmbient;
+uniform vec3 colorFocus;
+uniform vec3 posFocus;  // in SCA
+
+out vec3 fcolor;
+
+vec3 Ambient() {
+    return llumAmbient * matamb;
+}
+
+vec3 Difus(vec3 NormSCO, vec3 L, vec3 colFocus) {
+    vec3 colRes = vec3(0);
+    if (dot(L, NormSCO) > 0)
+        colRes = colFocus * matdiff * dot(L, NormSCO);
+    return colRes;
+}
+
+vec3 Especular(vec3 NormSCO, vec3 L, vec4 vertSCO, vec3 colFocus) {
+    vec3 colRes = vec3(0);
+    if ((dot(NormSCO, L) < 0) || (matshin == 0))
+        return colRes;
+    vec3 R = reflect(-L, NormSCO);
+    vec3 V = normalize(-vertSCO.xyz);
+    if (dot(R, V) < 0)
+        return colRes;
+    float shine = pow(dot(R, V), matshin);
+    return matspec * colFocus * shine;
+}
+
+void main() {
+    vec4 vertSCO = view * TG * vec4(vertex, 1.0);
+    mat3 NormalMatrix = inverse(transpose(mat3(view * TG)));
+    vec3 NormSCO = normalize(NormalMatrix * normal);
+    vec4 focusSCO = view * vec4(posFocus, 1.0);
+    vec3 L = normalize(focusSCO.xyz - vertSCO.xyz);
+    fcolor = Ambient() + Difus(NormSCO, L, colorFocus) + Especular(NormSCO, L, vertSCO, colorFocus);
+    gl_Position = proj * vertSCO;
+}

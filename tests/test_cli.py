@@ -1,0 +1,103 @@
+"""The command line: exit 0 whenever grading ran, 2 with one line for a usage error."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT, SHADERS
+
+GRADER = [sys.executable, "-m", "grader._cli"]
+
+
+def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*GRADER, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def test_grade_json_for_a_compile_error_exits_0():
+    result = run(
+        "grade", str(SHADERS / "mistakes" / "compile_error_semicolon.vert"), "-e", "1", "--format", "json"
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["compile"]["ok"] is False and report["score"] == 0
+    assert report["exercises"][0]["exercise"] == 1
+
+
+def test_grade_text_writes_images(tmp_path):
+    widget = tmp_path / "widget.json"
+    widget.write_text(
+        json.dumps(
+            {"floor_wall_material": {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100}}
+        )
+    )
+    result = run(
+        "grade",
+        str(ROOT / "reference_shaders" / "ex3.vert"),
+        "-e",
+        "3",
+        "--widget",
+        str(widget),
+        "--images",
+        str(tmp_path / "img"),
+        "--seed",
+        "5",
+    )
+    assert result.returncode == 0, result.stderr
+    assert "10 / 10 points" in result.stdout
+    assert sorted(p.name for p in (tmp_path / "img").iterdir()) == [
+        "ex3_difference.png",
+        "ex3_reference.png",
+        "ex3_student.png",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["grade", "no/such/file.vert"], "cannot read"),
+        (["grade", str(SHADERS / "correct" / "ex6_final.vert"), "-e", "9"], "unknown exercise 9"),
+        (
+            ["grade", str(SHADERS / "correct" / "ex6_final.vert"), "--widget", str(ROOT / "pyproject.toml")],
+            "not valid JSON",
+        ),
+    ],
+)
+def test_usage_errors_exit_2_with_one_line(args, words):
+    result = run(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], result.stderr
+
+
+def test_an_oversized_shader_is_a_usage_error(tmp_path):
+    big = tmp_path / "big.vert"
+    big.write_text("#version 330 core\n" + "// padding\n" * 30000)
+    result = run("grade", str(big))
+    assert result.returncode == 2 and "the limit is 262144 bytes" in result.stderr
+
+
+def test_a_hanging_draw_is_killed_and_answered(tmp_path):
+    """The worker is killed when one draw outlives the limit; the command still answers."""
+    result = run(
+        "grade",
+        str(SHADERS / "mistakes" / "endless_loop_accumulate.vert"),
+        "-e",
+        "1",
+        "--time-limit",
+        "0.5",
+        "--format",
+        "json",
+    )
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["status"] == "timeout"
+
+
+def test_exercises_lists_checks():
+    result = run("exercises")
+    listing = json.loads(result.stdout)
+    assert [e["exercise"] for e in listing] == [1, 2, 3, 4, 5, 6]
+    assert all(sum(c["points"] for c in e["checks"]) == 10 for e in listing)

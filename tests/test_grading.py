@@ -1,0 +1,114 @@
+"""Grading as a whole: determinism, NaN findings, time limits, the light's space, another model."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import FULL_WIDGET, REFERENCES, SHADERS, grade_file, grade_text, reference
+from grader import Grader, Settings, decode_source
+
+
+def test_same_input_same_seed_gives_byte_identical_json(grader):
+    path = SHADERS / "mistakes" / "no_normal_matrix_mat3_mv.vert"
+    first = grade_file(grader, path, None, FULL_WIDGET).to_json(timing=False)
+    again = grade_file(grader, path, None, FULL_WIDGET).to_json(timing=False)
+    assert first == again
+    data = json.loads(first)
+    assert {"score", "max_score", "compile", "exercises"} <= set(data)
+    check = data["exercises"][0]["checks"][0]
+    assert {"name", "score", "max_score", "passed", "message"} <= set(check)
+
+
+def test_a_fresh_grader_gives_the_same_report(grader):
+    path = SHADERS / "mistakes" / "reflect_wrong_sign.vert"
+    first = grade_file(grader, path, [2]).to_json(timing=False)
+    with Grader(Settings(time_limit_s=6.0)) as other:
+        assert grade_file(other, path, [2]).to_json(timing=False) == first
+
+
+def test_nan_output_is_named_with_where(grader):
+    report = grade_file(grader, SHADERS / "mistakes" / "nan_output_pow_negative.vert", [2])
+    found = [f for f in report.findings if f.kind == "non_finite"]
+    assert found and "NaN" in found[0].message and "pow" in found[0].message
+    assert "Patricio" in found[0].message or "floor" in found[0].message
+
+
+def test_hard_coded_constant_colour_fails(grader):
+    text = reference(5).replace(
+        "fcolor = Ambient() + Difus(NormSCO, L, colorFocus) + Especular(NormSCO, L, vertSCO, colorFocus);",
+        "fcolor = vec3(0.5, 0.3, 0.2);",
+    )
+    report = grade_text(grader, text, [1, 2, 5])
+    assert all(e.score <= 3 for e in report.exercises)
+
+
+def test_endless_loop_stops_at_the_time_limit():
+    with Grader(Settings(time_limit_s=1.0)) as g:
+        report = grade_file(g, SHADERS / "mistakes" / "endless_loop_accumulate.vert", [1, 2])
+    assert report.status == "timeout" and report.score == 0
+    assert report.timing["total"] < 6
+    assert all(e.status == "timeout" for e in report.exercises)
+    assert any("time limit" in f.message for f in report.findings)
+
+
+def test_light_space_is_detected_and_can_be_stated(grader):
+    sco = SHADERS / "correct" / "ex5_pos_sco.vert"
+    detected = grade_file(grader, sco, [5])
+    assert detected.score == 10 and detected.exercises[0].light_position_space == "SCO (detected)"
+    stated = grade_file(grader, sco, [5], {"light_position_space": "SCA"})
+    assert stated.score < 9 and stated.exercises[0].light_position_space == "SCA (stated)"
+
+
+def test_uniform_names_from_the_widget(grader):
+    text = reference(5).replace("posFocus", "whereIsTheLight")
+    assert grade_text(grader, text, [5]).score < 9
+    widget = {"uniform_names": {"light_position": "whereIsTheLight"}}
+    assert grade_text(grader, text, [5], widget).score == 10
+
+
+def test_normal_matrix_uniform_is_set_per_object(grader):
+    report = grade_file(grader, SHADERS / "correct" / "ex2_normalmatrix_uniform.vert", [1, 2])
+    assert report.score == 20
+
+
+def test_another_model_works_the_same(tmp_path):
+    """A teacher's model (here a small sphere with two materials) instead of the figure."""
+    import numpy as np
+
+    lat, lon = 12, 16
+    lines = ["mtllib ball.mtl"]
+    for i in range(lat + 1):
+        theta = np.pi * i / lat
+        for j in range(lon):
+            phi = 2 * np.pi * j / lon
+            p = (np.sin(theta) * np.sin(phi), np.cos(theta), np.sin(theta) * np.cos(phi))
+            lines.append("v {:.6f} {:.6f} {:.6f}".format(*p))
+            lines.append("vn {:.6f} {:.6f} {:.6f}".format(*p))
+    for i in range(lat):
+        lines.append("usemtl Skin" if i < lat // 2 else "usemtl Eyes")
+        for j in range(lon):
+            a, b = i * lon + j + 1, i * lon + (j + 1) % lon + 1
+            c, d = b + lon, a + lon
+            lines.append(f"f {a}//{a} {d}//{d} {c}//{c} {b}//{b}")
+    (tmp_path / "ball.obj").write_text("\n".join(lines) + "\n")
+    (tmp_path / "ball.mtl").write_text(
+        "newmtl Skin\nKa 0 0 0\nKd 0.79 0.43 0.35\nKs 0 0 0\nNs 0\n"
+        "newmtl Eyes\nKa 0 0 0\nKd 0.8 0.8 0.8\nKs 0.5 0.5 0.5\nNs 92.16\n"
+    )
+    with Grader(Settings(model_path=tmp_path / "ball.obj")) as g:
+        assert g.scene.figure.vertex_count == lat * lon * 6
+        good = g.grade(decode_source((REFERENCES / "ex2.vert").read_bytes()), [1, 2])
+        bad = g.grade(decode_source((SHADERS / "mistakes" / "lambert_for_phong.vert").read_bytes()), [2])
+    assert good.score == 20
+    assert bad.score <= 9
+
+
+@pytest.mark.parametrize("number", [1, 2, 5])
+def test_reports_say_what_to_fix_in_text(grader, number):
+    from grader import to_text
+
+    report = grade_file(grader, SHADERS / "mistakes" / "untouched_skeleton.vert", [number])
+    text = to_text(report)
+    assert "FAIL" in text and "Likely mistake: The skeleton's shader, unchanged" in text
