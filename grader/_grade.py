@@ -145,17 +145,17 @@ class Grader:
         self._pinned.add(source)
         return program
 
-    def states(self, exercise: Exercise, widget: Widget) -> list[HostState]:
+    def states(self, exercise: Exercise, widget: Widget, seed: int) -> list[HostState]:
         key = (
             exercise.number,
-            self.settings.seed,
+            seed,
             widget.floor_wall_material,
             tuple(sorted((widget.key_moves or {}).items())),
         )
         return self._states.get_or_make(
             key,
             lambda: variant_states(
-                exercise, self.scene, self.settings.seed, widget.floor_wall_material, widget.key_moves
+                exercise, self.scene, seed, widget.floor_wall_material, widget.key_moves
             ),
         )
 
@@ -180,10 +180,16 @@ class Grader:
     # ---- grading -----------------------------------------------------------------------------
 
     def grade(
-        self, source: Source, exercises: Sequence[int] | None = None, widget: Widget | None = None
+        self,
+        source: Source,
+        exercises: Sequence[int] | None = None,
+        widget: Widget | None = None,
+        seed: int | None = None,
     ) -> Report:
-        """Grades `source` on `exercises` (all when None). Student faults are results."""
+        """Grades `source` on `exercises` (all when None), under the variants of `seed` (the
+        settings' seed when None). Student faults are results, never exceptions."""
         widget = widget or Widget()
+        seed = self.settings.seed if seed is None else seed
         chosen = select(self.exercises, list(exercises) if exercises else None)
         timing: dict[str, float] = {}
         started = time.perf_counter()
@@ -203,7 +209,7 @@ class Grader:
                 exercises=[
                     _not_graded(e, "The shader does not compile; nothing was graded.") for e in chosen
                 ],
-                seed=self.settings.seed,
+                seed=seed,
                 driver=driver,
                 timing=timing,
             )
@@ -217,7 +223,7 @@ class Grader:
         images: dict[str, np.ndarray] = {}
         try:
             for exercise in chosen:
-                result, run = self._grade_exercise(exercise, program, lights, widget, deadline)
+                result, run = self._grade_exercise(exercise, program, lights, widget, seed, deadline)
                 results.append(result)
                 findings.extend(_non_finite_findings(exercise, run))
                 images.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
@@ -242,7 +248,7 @@ class Grader:
             compile=CompileResult(ok=True),
             exercises=results,
             findings=findings,
-            seed=self.settings.seed,
+            seed=seed,
             driver=driver,
             timing=timing,
             images=images,
@@ -259,9 +265,10 @@ class Grader:
         program: Program,
         lights: LightUniforms,
         widget: Widget,
+        seed: int,
         deadline: float,
     ) -> tuple[ExerciseResult, _Run]:
-        states = self.states(exercise, widget)
+        states = self.states(exercise, widget, seed)
         if lights.ambient is None:
             # A shader may keep llumAmbient a constant (the handout makes the uniform optional):
             # the program then has no ambient to set, and the reference uses the skeleton's.

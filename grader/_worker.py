@@ -30,6 +30,7 @@ class GradeJob:
     source: Source
     exercises: tuple[int, ...] = ()
     widget: dict[str, Any] = field(default_factory=dict)
+    seed: int | None = None
 
 
 _grader: Any = None
@@ -47,7 +48,7 @@ def _start_worker(settings: Settings) -> None:
 
 def _run_job(job: GradeJob) -> Report:
     assert _grader is not None
-    return _grader.grade(job.source, job.exercises or None, parse_widget(job.widget or None))
+    return _grader.grade(job.source, job.exercises or None, parse_widget(job.widget or None), job.seed)
 
 
 def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:
@@ -73,7 +74,7 @@ def failure_report(settings: Settings, job: GradeJob, status: str, message: str)
         compile=CompileResult(ok=True),
         exercises=results,
         findings=[Finding(status, message)],
-        seed=settings.seed,
+        seed=settings.seed if job.seed is None else job.seed,
     )
 
 
