@@ -109,7 +109,7 @@ def grade(
         source = decode_source(data, shader.name, settings.max_source_bytes)
     except UsageError as exc:
         raise _Usage(str(exc)) from None
-    job = GradeJob(source=source, exercises=exercises, widget=_read_widget(widget))
+    job = GradeJob(source=source, exercises=exercises, widget=_read_widget(widget), images=images is not None)
     with WorkerPool(settings, jobs=1) as pool:
         report = pool.grade(job)
     _emit(report, fmt, out, shader.name)

@@ -36,6 +36,9 @@ def sample_mask(where: str, lighting: Lighting) -> np.ndarray:
         return lighting.specular.max(axis=1) > 0.02
     if where == "shadow":
         return lighting.n_dot_l < -0.05
+    if where == "backlit":
+        # Where only the dot(N, L) < 0 guard keeps a highlight away.
+        return (lighting.n_dot_l < -0.05) & (lighting.unguarded_specular > 0.02)
     raise ValueError(f"unknown sample selector {where!r}")
 
 
@@ -57,25 +60,47 @@ class SampleCompare:
     left_out: int  # selected samples too unstable to judge
 
 
+def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """The vertices a check judges (selected and stable), their tolerance, and how many
+    selected vertices were left out as unstable."""
+    found = lighting.selections.get(where)
+    if found is None:
+        selected = sample_mask(where, lighting)
+        stable = stable_mask(lighting)
+        index = np.flatnonzero(selected & stable)
+        found = (index, color_tolerance(lighting)[index], int(np.count_nonzero(selected & ~stable)))
+        lighting.selections[where] = found
+    return found
+
+
+def _color_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # The framebuffer is UNORM: what lies outside [0, 1] is never seen, so a shader that clamps
+    # its colour is as right as one that does not.
+    return np.abs(np.clip(a, 0, 1) - np.clip(b, 0, 1)).max(axis=1)
+
+
+def colors_agree(a: np.ndarray, b: np.ndarray, tolerance: np.ndarray) -> np.ndarray:
+    """Per row, whether two sets of colours agree within `tolerance` (NaN never agrees)."""
+    return _color_error(a, b) <= tolerance
+
+
 def compare_colors(
     student: np.ndarray, reference: np.ndarray, lighting: Lighting, where: str
 ) -> SampleCompare:
-    selected = sample_mask(where, lighting)
-    stable = stable_mask(lighting)
-    index = np.flatnonzero(selected & stable)
-    # The framebuffer is UNORM: what lies outside [0, 1] is never seen, so a shader that clamps
-    # its colour is as right as one that does not.
-    error = np.abs(np.clip(student[index], 0, 1) - np.clip(reference[index], 0, 1)).max(axis=1)
-    error = np.where(np.isfinite(error), error, np.inf)
-    ok = error <= color_tolerance(lighting)[index]
-    return SampleCompare(ok, error, index, int(np.count_nonzero(selected & ~stable)))
+    index, tolerance, left_out = selection(lighting, where)
+    error = _color_error(student[index], reference[index])
+    ok = error <= tolerance  # NaN compares False
+    if not ok.all():
+        error = np.nan_to_num(error, nan=np.inf)
+    return SampleCompare(ok, error, index, left_out)
 
 
 def compare_positions(student: np.ndarray, reference: np.ndarray) -> SampleCompare:
     error = np.abs(student - reference).max(axis=1)
-    error = np.where(np.isfinite(error), error, np.inf)
-    tolerance = POSITION_TOLERANCE * (1.0 + np.abs(reference[:, 3]))
-    return SampleCompare(error <= tolerance, error, np.arange(len(error)), 0)
+    ok = error <= POSITION_TOLERANCE * (1.0 + np.abs(reference[:, 3]))
+    if not ok.all():
+        error = np.nan_to_num(error, nan=np.inf)
+    return SampleCompare(ok, error, np.arange(len(error)), 0)
 
 
 def partial_credit(points: float, ok_fraction: float, pass_fraction: float = PASS_FRACTION) -> float:
@@ -86,23 +111,30 @@ def partial_credit(points: float, ok_fraction: float, pass_fraction: float = PAS
     return round(points * 0.5 * ok_fraction, 2)
 
 
-def _neighbour_min_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each pixel of a, the smallest max-channel difference to a pixel of b within 1 px."""
-    h, w, _ = a.shape
-    padded = np.pad(b.astype(np.int16), ((1, 1), (1, 1), (0, 0)), mode="edge")
+def _neighbourhood_range(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel minimum and maximum over each pixel's 3x3 neighbourhood (separable, uint8)."""
+    padded = np.pad(image, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    low = np.minimum(np.minimum(padded[:-2], padded[1:-1]), padded[2:])
+    high = np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
+    low = np.minimum(np.minimum(low[:, :-2], low[:, 1:-1]), low[:, 2:])
+    high = np.maximum(np.maximum(high[:, :-2], high[:, 1:-1]), high[:, 2:])
+    return low, high
+
+
+def _outside_neighbourhood(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pixels of a whose colour lies outside the range of b's 3x3 neighbourhood, widened by
+    PIXEL_THRESHOLD, in some channel."""
+    low, high = _neighbourhood_range(b)
     a16 = a.astype(np.int16)
-    best = np.full((h, w), 255, dtype=np.int16)
-    for dy in range(3):
-        for dx in range(3):
-            diff = np.abs(a16 - padded[dy : dy + h, dx : dx + w]).max(axis=2)
-            np.minimum(best, diff, out=best)
-    return best
+    below = a16 < low.astype(np.int16) - PIXEL_THRESHOLD
+    above = a16 > high.astype(np.int16) + PIXEL_THRESHOLD
+    return (below | above).any(axis=2)
 
 
 @dataclass(frozen=True)
 class ImageCompare:
     mismatch_fraction: float
-    mask: np.ndarray  # (h, w) bool, pixels that match in neither direction's tolerance
+    mask: np.ndarray  # (h, w) bool: pixels that fail in either direction
 
     @property
     def ok_fraction(self) -> float:
@@ -110,12 +142,10 @@ class ImageCompare:
 
 
 def compare_images(student: np.ndarray, reference: np.ndarray) -> ImageCompare:
-    """Position-tolerant compare, both ways (as in the Khronos CTS's threshold/position-deviation
-    compare): a pixel fails if no pixel within 1 px of it in the other image is within
-    PIXEL_THRESHOLD."""
-    forward = _neighbour_min_error(student, reference) > PIXEL_THRESHOLD
-    backward = _neighbour_min_error(reference, student) > PIXEL_THRESHOLD
-    mask = forward | backward
+    """Position-tolerant compare, both ways, after the Khronos CTS's threshold and position
+    deviation compare: a pixel fails if its colour is outside the per-channel range of the other
+    image's 3x3 neighbourhood, widened by PIXEL_THRESHOLD."""
+    mask = _outside_neighbourhood(student, reference) | _outside_neighbourhood(reference, student)
     return ImageCompare(float(mask.mean()), mask)
 
 

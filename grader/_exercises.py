@@ -8,6 +8,7 @@ Variants the student cannot predict are drawn from ranges in the file with a gen
 from __future__ import annotations
 
 import hashlib
+import json
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -20,7 +21,7 @@ from ._model import Material
 from ._scene import HostState, Scene, Vec3
 
 CHECK_KINDS = ("capture", "image", "floor_wall_material", "keys", "light_uniforms")
-SAMPLE_SELECTORS = ("all", "lit", "diffuse", "specular", "shadow")
+SAMPLE_SELECTORS = ("all", "lit", "diffuse", "specular", "shadow", "backlit")
 
 
 @dataclass(frozen=True)
@@ -125,8 +126,11 @@ def select(exercises: dict[int, Exercise], numbers: list[int] | None) -> list[Ex
     return [exercises[n] for n in dict.fromkeys(numbers)]
 
 
-def _rng(seed: int, exercise: int, variant: str) -> np.random.Generator:
-    digest = hashlib.sha256(f"{seed}:{exercise}:{variant}".encode()).digest()
+def _rng(seed: int, spec: dict[str, Any]) -> np.random.Generator:
+    """Seeded by the variant's content, so that exercises with the same variant (2 and 3 share
+    their cameras) get the same states and share their captures."""
+    content = json.dumps(spec, sort_keys=True)
+    digest = hashlib.sha256(f"{seed}:{content}".encode()).digest()
     return np.random.default_rng(int.from_bytes(digest[:8], "little"))
 
 
@@ -169,7 +173,7 @@ def variant_states(
     states: list[HostState] = []
     for spec in exercise.variants:
         name = str(spec["name"])
-        rng = _rng(seed, exercise.number, name)
+        rng = _rng(seed, spec)
         if "presses" in spec:
             states.extend(_key_states(spec, base, rng, key_moves or {}, exercise, name))
             continue

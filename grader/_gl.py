@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import re
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import wraps
 from typing import Any, TypeVar
@@ -111,26 +110,37 @@ class Program:
 
 
 class Geometry:
-    """Vertex buffers for one object, keyed by the content of each attribute array, so that a
-    host state that changes only the material re-uploads only the material."""
+    """Vertex buffers, one per attribute array. Callers reuse the same (read-only) array objects
+    for the same data, so an array is uploaded once and found again by identity; the cache holds
+    the array itself, so its id cannot be reused while its buffer lives."""
+
+    MAX_BUFFERS = 1024
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self._ctx = ctx
-        self._buffers: dict[bytes, moderngl.Buffer] = {}
+        self._buffers: dict[int, tuple[np.ndarray, moderngl.Buffer]] = {}
+        self._generation = 0
 
     def buffer(self, array: np.ndarray) -> moderngl.Buffer:
-        data = np.ascontiguousarray(array, dtype=np.float32)
-        key = hashlib.blake2b(data.tobytes(), digest_size=16).digest() + bytes(str(data.shape), "ascii")
-        found = self._buffers.get(key)
+        found = self._buffers.get(id(array))
         if found is None:
-            found = self._ctx.buffer(data.tobytes())
-            self._buffers[key] = found
-        return found
+            if len(self._buffers) >= self.MAX_BUFFERS:
+                self.release()
+            data = np.ascontiguousarray(array, dtype=np.float32)
+            found = (array, self._ctx.buffer(data.tobytes()))
+            self._buffers[id(array)] = found
+        return found[1]
+
+    @property
+    def generation(self) -> int:
+        """Changes whenever buffers are dropped, so vertex arrays made from them are dropped too."""
+        return self._generation
 
     def release(self) -> None:
-        for buffer in self._buffers.values():
+        for _, buffer in self._buffers.values():
             buffer.release()
         self._buffers.clear()
+        self._generation += 1
 
 
 @dataclass(frozen=True)
@@ -173,6 +183,8 @@ class GLContext:
         self._fbo = self._ctx.framebuffer([self._color], self._depth)
         self._geometry = Geometry(self._ctx)
         self._programs: dict[str, Program] = {}
+        self._vaos: dict[tuple[str, tuple[int, ...]], moderngl.VertexArray] = {}
+        self._vao_generation = self._geometry.generation
         self._fbo.use()
 
     @property
@@ -207,21 +219,30 @@ class GLContext:
         """Releases a program that will not be used again (a student's, after grading)."""
         if self._programs.get(program.source) is program:
             del self._programs[program.source]
+            self._drop_vertex_arrays(program.key)
             program.release()
 
-    @contextmanager
-    def _vertex_array(self, program: Program, draw: Draw) -> Iterator[moderngl.VertexArray]:
-        # Only the attributes the program has active are bound: an inactive one raises KeyError.
-        content = [
+    def _vertex_array(self, program: Program, draw: Draw) -> moderngl.VertexArray:
+        """A vertex array binding only the attributes the program has active (binding an
+        inactive one raises KeyError), kept for the next draw of the same arrays."""
+        buffers = [
             (self._geometry.buffer(draw.attributes[name]), f"{dim}f", name)
             for name, dim in program.interface.attributes.items()
             if name in draw.attributes
         ]
-        vao = self._ctx.vertex_array(program.raw, content, skip_errors=True)
-        try:
-            yield vao
-        finally:
-            vao.release()
+        if self._vao_generation != self._geometry.generation or len(self._vaos) > 4096:
+            self._drop_vertex_arrays()
+        key = (program.key, tuple(id(b) for b, _, _ in buffers))
+        vao = self._vaos.get(key)
+        if vao is None:
+            vao = self._ctx.vertex_array(program.raw, buffers, skip_errors=True)
+            self._vaos[key] = vao
+        return vao
+
+    def _drop_vertex_arrays(self, program_key: str | None = None) -> None:
+        for key in [k for k in self._vaos if program_key is None or k[0] == program_key]:
+            self._vaos.pop(key).release()
+        self._vao_generation = self._geometry.generation
 
     @_current
     def capture(self, program: Program, draw: Draw) -> tuple[np.ndarray, np.ndarray]:
@@ -230,8 +251,8 @@ class GLContext:
         out = self._ctx.buffer(reserve=draw.vertex_count * _FLOATS_PER_VERTEX * 4)
         try:
             self._fbo.use()
-            with self._vertex_array(program, draw) as vao:
-                vao.transform(out, mode=moderngl.POINTS, vertices=draw.vertex_count)
+            vao = self._vertex_array(program, draw)
+            vao.transform(out, mode=moderngl.POINTS, vertices=draw.vertex_count)
             self._check("transform feedback")
             data = np.frombuffer(out.read(), dtype=np.float32).reshape(-1, _FLOATS_PER_VERTEX)
         finally:
@@ -248,8 +269,7 @@ class GLContext:
         self._fbo.clear(*clear_color, 1.0, depth=1.0)
         for draw in draws:
             program.set_uniforms(draw.uniforms)
-            with self._vertex_array(program, draw) as vao:
-                vao.render(moderngl.TRIANGLES, vertices=draw.vertex_count)
+            self._vertex_array(program, draw).render(moderngl.TRIANGLES, vertices=draw.vertex_count)
         self._ctx.disable(moderngl.DEPTH_TEST)
         self._check("rendering")
         pixels = np.frombuffer(self._fbo.read(components=3), dtype=np.uint8)
@@ -262,6 +282,7 @@ class GLContext:
 
     def release(self) -> None:
         with self._ctx:
+            self._drop_vertex_arrays()
             for program in self._programs.values():
                 program.release()
             self._programs.clear()

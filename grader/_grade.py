@@ -11,6 +11,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,8 @@ import numpy as np
 from ._compare import (
     ImageCompare,
     SampleCompare,
+    color_tolerance,
+    colors_agree,
     compare_colors,
     compare_images,
     compare_positions,
@@ -72,6 +75,7 @@ class _LRU(OrderedDict[Hashable, Any]):
         return value
 
 
+@lru_cache(maxsize=8192)
 def _canonical(state: HostState, obj: str) -> HostState:
     """The part of a host state that one object's draw depends on, so that exercises that
     differ only on the floor and wall share Patricio's captures."""
@@ -89,6 +93,19 @@ def _canonical(state: HostState, obj: str) -> HostState:
 
 
 @dataclass
+class _Submission:
+    """What one submission's exercises share: its captures (each object is drawn once per
+    distinct host state), and whether the caller wants the pictures."""
+
+    keep_images: bool
+
+    outputs: dict[Hashable, tuple[np.ndarray, np.ndarray, int]] = field(default_factory=dict)
+    """(fcolor, gl_Position, how many vertices have a NaN or Inf) per canonical state."""
+    fastest_figure_s: float = float("inf")
+    """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
+
+
+@dataclass
 class _Run:
     """One program graded on one exercise: where captures come from and the evidence kept for
     naming a mistake."""
@@ -96,11 +113,10 @@ class _Run:
     program: Program
     lights: LightUniforms
     space: LightSpace
+    submission: _Submission
     failed_samples: list[tuple[HostState, str, str, np.ndarray]] = field(default_factory=list)
     """(state, object, quantity, vertex indices) where the student's outputs are wrong."""
     non_finite: dict[tuple[str, str], int] = field(default_factory=dict)
-    fastest_figure_capture_s: float = float("inf")
-    """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
     images: dict[str, np.ndarray] = field(default_factory=dict)
 
 
@@ -154,9 +170,7 @@ class Grader:
         )
         return self._states.get_or_make(
             key,
-            lambda: variant_states(
-                exercise, self.scene, seed, widget.floor_wall_material, widget.key_moves
-            ),
+            lambda: variant_states(exercise, self.scene, seed, widget.floor_wall_material, widget.key_moves),
         )
 
     def lighting(self, state: HostState, obj: str) -> Lighting:
@@ -185,9 +199,11 @@ class Grader:
         exercises: Sequence[int] | None = None,
         widget: Widget | None = None,
         seed: int | None = None,
+        images: bool = False,
     ) -> Report:
         """Grades `source` on `exercises` (all when None), under the variants of `seed` (the
-        settings' seed when None). Student faults are results, never exceptions."""
+        settings' seed when None). Student faults are results, never exceptions. With `images`,
+        the report carries the student, reference and difference pictures."""
         widget = widget or Widget()
         seed = self.settings.seed if seed is None else seed
         chosen = select(self.exercises, list(exercises) if exercises else None)
@@ -220,13 +236,16 @@ class Grader:
         )
         results: list[ExerciseResult] = []
         status = STATUS_GRADED
-        images: dict[str, np.ndarray] = {}
+        pictures: dict[str, np.ndarray] = {}
+        submission = _Submission(keep_images=images)
         try:
             for exercise in chosen:
-                result, run = self._grade_exercise(exercise, program, lights, widget, seed, deadline)
+                result, run = self._grade_exercise(
+                    exercise, program, lights, widget, seed, submission, deadline
+                )
                 results.append(result)
                 findings.extend(_non_finite_findings(exercise, run))
-                images.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
+                pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
         except GradingTimeout:
             status = STATUS_TIMEOUT
             limit = self.settings.time_limit_s
@@ -251,7 +270,7 @@ class Grader:
             seed=seed,
             driver=driver,
             timing=timing,
-            images=images,
+            images=pictures,
         )
 
     def _set_uniforms(self, program: Program, lights: LightUniforms) -> set[str]:
@@ -266,6 +285,7 @@ class Grader:
         lights: LightUniforms,
         widget: Widget,
         seed: int,
+        submission: _Submission,
         deadline: float,
     ) -> tuple[ExerciseResult, _Run]:
         states = self.states(exercise, widget, seed)
@@ -281,7 +301,7 @@ class Grader:
             spaces = ["SCA", "SCO"]
         best: tuple[ExerciseResult, _Run] | None = None
         for space in spaces:
-            run = _Run(program, lights, space)
+            run = _Run(program, lights, space, submission)
             result = self._evaluate(exercise, states, run, widget, deadline)
             if best is None or result.score > best[0].score:
                 best = (result, run)
@@ -304,36 +324,29 @@ class Grader:
         return result, run
 
     def _student_capture(
-        self,
-        run: _Run,
-        state: HostState,
-        obj: str,
-        deadline: float,
-        memo: dict[Hashable, tuple[np.ndarray, np.ndarray]],
+        self, run: _Run, state: HostState, obj: str, deadline: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        key = (_canonical(state, obj), obj)
-        if key not in memo:
+        key = (_canonical(state, obj), obj, run.space if run.lights.position else "")
+        found = run.submission.outputs.get(key)
+        if found is None:
             if time.perf_counter() > deadline:
                 raise GradingTimeout
             draw = make_draw(run.program.interface, self.scene, state, obj, run.lights, run.space)
             started = time.perf_counter()
-            memo[key] = self.gl.capture(run.program, draw)
+            colors, positions = self.gl.capture(run.program, draw)
             if obj == "figure":
                 elapsed = time.perf_counter() - started
-                run.fastest_figure_capture_s = min(run.fastest_figure_capture_s, elapsed)
-            colors, positions = memo[key]
-            bad = int(
-                np.count_nonzero(~np.isfinite(colors).all(axis=1) | ~np.isfinite(positions).all(axis=1))
-            )
-            if bad:
-                where = (obj, state.label)
-                run.non_finite[where] = max(run.non_finite.get(where, 0), bad)
-        return memo[key]
+                run.submission.fastest_figure_s = min(run.submission.fastest_figure_s, elapsed)
+            finite = np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)
+            found = (colors, positions, int(finite.size - np.count_nonzero(finite)))
+            run.submission.outputs[key] = found
+        if found[2]:
+            run.non_finite[(obj, state.label)] = found[2]
+        return found[0], found[1]
 
     def _evaluate(
         self, exercise: Exercise, states: list[HostState], run: _Run, widget: Widget, deadline: float
     ) -> ExerciseResult:
-        memo: dict[Hashable, tuple[np.ndarray, np.ndarray]] = {}
         checks: list[CheckResult] = []
         left_out = 0
         for check in exercise.checks:
@@ -346,7 +359,7 @@ class Grader:
             elif check.kind == "image":
                 checks.append(self._image_check(exercise, check, states, run, deadline))
             else:
-                result, skipped = self._capture_check(exercise, check, states, run, deadline, memo)
+                result, skipped = self._capture_check(exercise, check, states, run, deadline)
                 checks.append(result)
                 left_out += skipped
         return ExerciseResult(
@@ -365,7 +378,6 @@ class Grader:
         states: list[HostState],
         run: _Run,
         deadline: float,
-        memo: dict[Hashable, Any],
     ) -> tuple[CheckResult, int]:
         ok = total = left_out = 0
         worst: tuple[float, HostState, str, int, np.ndarray, np.ndarray] | None = None
@@ -373,7 +385,7 @@ class Grader:
         objects = OBJECTS if check.quantity == "position" else check.objects
         for state in (s for s in states if s.variant in check.variants):
             for obj in objects:
-                student = self._student_capture(run, state, obj, deadline, memo)
+                student = self._student_capture(run, state, obj, deadline)
                 reference = self._capture_pinned(exercise.reference_source, state, obj)
                 compared: SampleCompare
                 if check.quantity == "position":
@@ -443,11 +455,12 @@ class Grader:
             ),
         )
         compared: ImageCompare = compare_images(student, reference)
-        run.images.update(
-            student=student,
-            reference=reference,
-            difference=difference_image(student, reference, compared.mask),
-        )
+        if run.submission.keep_images:
+            run.images.update(
+                student=student,
+                reference=reference,
+                difference=difference_image(student, reference, compared.mask),
+            )
         score = partial_credit(check.points, compared.ok_fraction, 0.995)
         passed = score >= check.points
         message = "" if passed else f"{check.message} {compared.mismatch_fraction:.1%} of the pixels differ."
@@ -470,22 +483,21 @@ class Grader:
     def _name_mistake(self, exercise: Exercise, run: _Run, deadline: float) -> MistakeMatch | None:
         """The known mistake whose outputs the student's match best on the failing samples."""
         best: MistakeMatch | None = None
-        memo: dict[Hashable, Any] = {}
         for mistake in self.mistakes:
             source = mistake.source_for(exercise)
             if source is None or time.perf_counter() > deadline:
                 continue
             agree = total = 0
             for state, obj, quantity, index in run.failed_samples:
-                student = self._student_capture(run, state, obj, deadline, memo)
+                student = self._student_capture(run, state, obj, deadline)
                 theirs = self._capture_pinned(source, state, obj)
                 if quantity == "position":
-                    compared = compare_positions(student[1][index], theirs[1][index])
+                    ok = compare_positions(student[1][index], theirs[1][index]).ok
                 else:
-                    lighting = _subset(self.lighting(state, obj), index)
-                    compared = compare_colors(student[0][index], theirs[0][index], lighting, "all")
-                agree += int(np.count_nonzero(compared.ok))
-                total += len(compared.ok)
+                    tolerance = color_tolerance(self.lighting(state, obj))[index]
+                    ok = colors_agree(student[0][index], theirs[0][index], tolerance)
+                agree += int(np.count_nonzero(ok))
+                total += len(ok)
             fraction = round(agree / total, 4) if total else 0.0
             if fraction < MISTAKE_AGREEMENT:
                 continue
@@ -515,8 +527,8 @@ class Grader:
             return MistakeMatch(
                 "endless_loop",
                 "The shader runs a very long loop",
-                f"Drawing Patricio took at least {run.fastest_figure_capture_s * 1000:.0f} ms, "
-                f"{run.fastest_figure_capture_s / self._fastest_reference_s:.0f}x the reference's: "
+                f"Drawing Patricio took at least {run.submission.fastest_figure_s * 1000:.0f} ms, "
+                f"{run.submission.fastest_figure_s / self._fastest_reference_s:.0f}x the reference's: "
                 "a loop that never ends (the driver cuts it short) or runs far too many times.",
                 1.0,
             )
@@ -524,18 +536,7 @@ class Grader:
 
     def _is_slow(self, run: _Run) -> bool:
         limit = max(SLOW_CAPTURE_S, SLOW_FACTOR * self._fastest_reference_s)
-        return run.fastest_figure_capture_s != float("inf") and run.fastest_figure_capture_s > limit
-
-
-def _subset(lighting: Lighting, index: np.ndarray) -> Lighting:
-    return Lighting(
-        ambient=lighting.ambient[index],
-        diffuse=lighting.diffuse[index],
-        specular=lighting.specular[index],
-        n_dot_l=lighting.n_dot_l[index],
-        position=lighting.position[index],
-        sensitivity=lighting.sensitivity[index],
-    )
+        return run.submission.fastest_figure_s != float("inf") and run.submission.fastest_figure_s > limit
 
 
 def _judged_mistake(result: ExerciseResult) -> MistakeMatch | None:

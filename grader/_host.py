@@ -86,6 +86,6 @@ def make_draw(
         if name is not None:
             vec = glm.vec4(*value, 1.0) if active[name] == 4 else glm.vec3(*value)
             put(name, vec)
-    arrays = state.attributes(scene, obj)
+    arrays = scene.attributes(state, obj)
     attributes = {k: v for k, v in arrays.items() if k in interface.attributes}
     return Draw(attributes=attributes, uniforms=uniforms, vertex_count=int(arrays["vertex"].shape[0]))

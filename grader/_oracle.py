@@ -8,7 +8,7 @@ it needs (or is left out when it sits on a branch of the formula).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,8 +27,14 @@ class Lighting:
     diffuse: np.ndarray  # (n, 3)
     specular: np.ndarray  # (n, 3)
     n_dot_l: np.ndarray  # (n,)
+    unguarded_specular: np.ndarray  # (n,) the specular term's size were its dot(N, L) guard gone
     position: np.ndarray  # (n, 4) clip coordinates
     sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
+    selections: dict[str, tuple[np.ndarray, np.ndarray, int]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+    """Per sample selector: (judged vertex indices, their tolerance, samples left out), kept
+    because the same reference lighting is compared with every submission."""
 
     @property
     def color(self) -> np.ndarray:
@@ -67,7 +73,7 @@ def phong_terms(
 
 def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool = True) -> Lighting:
     """The reference lighting of `obj` in `state`, in float64."""
-    arrays = {k: v.astype(np.float64) for k, v in state.attributes(scene, obj).items()}
+    arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj).items()}
     view = mat_to_numpy(state.view(scene))
     tg = mat_to_numpy(state.tg(scene, obj))
     proj = mat_to_numpy(scene.proj())
@@ -87,6 +93,13 @@ def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool
         return phong_terms(n_, l_, v_, *materials, s_, *lights)
 
     ambient, diffuse, specular = terms(n, l, v, shin)
+    rdv = np.sum((2.0 * np.sum(n * l, axis=-1)[:, None] * n - l) * v, axis=-1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        unguarded = (
+            np.where((rdv > 0) & (shin != 0), np.power(np.clip(rdv, 0, 1), shin), 0.0)[:, None]
+            * arrays["matspec"]
+            * lights[0]
+        )
     color = ambient + diffuse + specular
     sensitivity = np.zeros(len(color))
     if with_sensitivity:
@@ -109,6 +122,7 @@ def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool
         diffuse=diffuse,
         specular=specular,
         n_dot_l=np.sum(n * l, axis=-1),
+        unguarded_specular=np.nan_to_num(unguarded).max(axis=1),
         position=vertices @ (proj @ model_view).T,
         sensitivity=sensitivity,
     )

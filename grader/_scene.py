@@ -6,7 +6,7 @@ Matrices are computed the way the C++ program computes them, with glm (PyGLM) in
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -70,6 +70,9 @@ class Scene:
     clear_color: Vec3
     names: ShaderNames
     model_path: Path
+    _attributes: dict[tuple[object, ...], dict[str, np.ndarray]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
 
     @classmethod
     def load(cls, scenes_dir: Path, model_path: Path | None = None) -> Scene:
@@ -114,6 +117,29 @@ class Scene:
         scale = 2.0 / float(high[1] - low[1])
         tg = glm.scale(glm.mat4(1.0), glm.vec3(scale))
         return glm.translate(tg, -glm.vec3(*centre))
+
+    def attributes(self, state: HostState, obj: str) -> dict[str, np.ndarray]:
+        """`state.attributes(self, obj)`, made once per distinct material setting: the same
+        read-only arrays come back, so the GL side uploads each once."""
+        if obj == "figure":
+            key: tuple[object, ...] = (
+                obj,
+                state.figure_specular,
+                state.model_ambient,
+                state.model_specular,
+                state.model_shininess,
+            )
+        else:
+            key = (obj, state.figure_specular, state.floor_wall_material)
+        found = self._attributes.get(key)
+        if found is None:
+            if len(self._attributes) > 256:
+                self._attributes.clear()
+            found = state.attributes(self, obj)
+            for array in found.values():
+                array.flags.writeable = False
+            self._attributes[key] = found
+        return found
 
     def proj(self) -> glm.mat4:
         return glm.perspective(glm.radians(self.fov_degrees), self.aspect, self.radius, 3.0 * self.radius)

@@ -31,6 +31,7 @@ class GradeJob:
     exercises: tuple[int, ...] = ()
     widget: dict[str, Any] = field(default_factory=dict)
     seed: int | None = None
+    images: bool = False
 
 
 _grader: Any = None
@@ -48,7 +49,9 @@ def _start_worker(settings: Settings) -> None:
 
 def _run_job(job: GradeJob) -> Report:
     assert _grader is not None
-    return _grader.grade(job.source, job.exercises or None, parse_widget(job.widget or None), job.seed)
+    return _grader.grade(
+        job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
+    )
 
 
 def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:

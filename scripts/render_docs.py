@@ -24,10 +24,10 @@ def main() -> None:
     with Grader() as grader:
         for n in range(1, 7):
             source = decode_source((ROOT / "reference_shaders" / f"ex{n}.vert").read_bytes(), f"ex{n}.vert")
-            report = grader.grade(source, [n], parse_widget(WIDGET))
+            report = grader.grade(source, [n], parse_widget(WIDGET), images=True)
             (images / f"ex{n}.png").write_bytes(to_png(report.images[f"ex{n}_reference"]))
         broken = ROOT / "examples" / "broken" / "ex2.vert"
-        report = grader.grade(decode_source(broken.read_bytes(), broken.name), [2])
+        report = grader.grade(decode_source(broken.read_bytes(), broken.name), [2], images=True)
         (ROOT / "docs" / "sample_report.txt").write_text(to_text(report, name=broken.name) + "\n")
         for kind in ("student", "difference"):
             (images / f"broken_ex2_{kind}.png").write_bytes(to_png(report.images[f"ex2_{kind}"]))

@@ -11,7 +11,13 @@ from grader._oracle import Lighting
 def _lighting(n: int, sensitivity: float = 0.0) -> Lighting:
     zeros = np.zeros((n, 3))
     return Lighting(
-        zeros, np.full((n, 3), 0.5), zeros, np.full(n, 0.5), np.zeros((n, 4)), np.full(n, sensitivity)
+        ambient=zeros,
+        diffuse=np.full((n, 3), 0.5),
+        specular=zeros,
+        n_dot_l=np.full(n, 0.5),
+        unguarded_specular=np.zeros(n),
+        position=np.zeros((n, 4)),
+        sensitivity=np.full(n, sensitivity),
     )
 
 
