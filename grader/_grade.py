@@ -7,6 +7,8 @@ outputs, so that a process grading many submissions computes the reference side 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
@@ -136,6 +138,7 @@ class Grader:
         self._lighting: _LRU = _LRU()
         self._states: _LRU = _LRU()
         self._fastest_reference_s = float("inf")
+        self._results: _LRU = _LRU()
 
     @property
     def gl(self) -> GLContext:
@@ -203,12 +206,34 @@ class Grader:
     ) -> Report:
         """Grades `source` on `exercises` (all when None), under the variants of `seed` (the
         settings' seed when None). Student faults are results, never exceptions. With `images`,
-        the report carries the student, reference and difference pictures."""
+        the report carries the student, reference and difference pictures.
+
+        A byte-identical source with the same exercises, widget values and seed gets its earlier
+        report again (copies happen in a class)."""
         widget = widget or Widget()
         seed = self.settings.seed if seed is None else seed
         chosen = select(self.exercises, list(exercises) if exercises else None)
-        timing: dict[str, float] = {}
         started = time.perf_counter()
+        key = (
+            hashlib.sha256(source.text.encode("utf-8")).hexdigest(),
+            tuple(e.number for e in chosen),
+            json.dumps(widget.to_json(), sort_keys=True),
+            seed,
+            images,
+        )
+        earlier: Report | None = self._results.get(key)
+        if earlier is not None:
+            self._results.move_to_end(key)
+            return replace(earlier, timing={"total": time.perf_counter() - started, "reused": 1.0})
+        report = self._grade(source, chosen, widget, seed, images, started)
+        if report.status != STATUS_TIMEOUT:  # the machine's load, not the source, may cause one
+            self._results.get_or_make(key, lambda: report)
+        return report
+
+    def _grade(
+        self, source: Source, chosen: list[Exercise], widget: Widget, seed: int, images: bool, started: float
+    ) -> Report:
+        timing: dict[str, float] = {}
         deadline = started + self.settings.time_limit_s
         max_score = sum(e.max_score for e in chosen)
         driver = self.gl.info

@@ -35,12 +35,14 @@ class GradeJob:
 
 
 _grader: Any = None
+_settings: Any = None
 
 
 def _start_worker(settings: Settings) -> None:
-    global _grader
+    global _grader, _settings
     from ._grade import Grader
 
+    _settings = settings
     cache = settings.scenes_dir.parent / ".cache" / "mesa"
     cache.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(cache))
@@ -48,10 +50,19 @@ def _start_worker(settings: Settings) -> None:
 
 
 def _run_job(job: GradeJob) -> Report:
+    global _grader
+    if _grader is None:  # the last job failed: start again with a fresh context
+        _start_worker(_settings)
     assert _grader is not None
-    return _grader.grade(
-        job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
-    )
+    try:
+        return _grader.grade(
+            job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
+        )
+    except Exception:
+        # A grader or driver fault: its GL state cannot be trusted, so the context goes.
+        _grader.close()
+        _grader = None
+        raise
 
 
 def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:
@@ -125,6 +136,14 @@ class WorkerPool:
                 STATUS_ERROR,
                 f"The grading worker died (exit code {exc.exitcode}) while running this shader, "
                 "e.g. the driver crashed or memory ran out. The shader was not graded.",
+            )
+        except Exception as exc:  # a fault of the grader's own; the worker starts afresh
+            return failure_report(
+                self.settings,
+                job,
+                STATUS_ERROR,
+                f"The grader failed on this submission ({type(exc).__name__}: {exc}). It was not "
+                "graded; please report this.",
             )
 
     def grade(self, job: GradeJob) -> Report:

@@ -112,3 +112,13 @@ def test_reports_say_what_to_fix_in_text(grader, number):
     report = grade_file(grader, SHADERS / "mistakes" / "untouched_skeleton.vert", [number])
     text = to_text(report)
     assert "FAIL" in text and "Likely mistake: The skeleton's shader, unchanged" in text
+
+
+def test_identical_submission_reuses_its_report(grader):
+    path = SHADERS / "correct" / "ex2_max_dot.vert"
+    first = grade_file(grader, path, [1, 2])
+    again = grade_file(grader, path, [1, 2])
+    assert again.timing.get("reused") == 1.0 and "reused" not in first.timing
+    assert again.to_json(timing=False) == first.to_json(timing=False)
+    other_seed = grader.grade(decode_source(path.read_bytes()), [1, 2], seed=first.seed + 1)
+    assert "reused" not in other_seed.timing and other_seed.seed == first.seed + 1
