@@ -175,43 +175,43 @@ def variant_states(
         name = str(spec["name"])
         rng = _rng(seed, spec)
         if "presses" in spec:
-            states.extend(_key_states(spec, base, rng, key_moves or {}, exercise, name))
-            continue
-        for i in range(int(spec.get("count", 1))):
-            changes: dict[str, Any] = {
-                "variant": name,
-                "label": f"{name} {i + 1}" if "count" in spec else name,
-            }
-            if "angle_y" in spec:
-                changes["angle_y"] = _uniform(rng, spec["angle_y"])
-            if "angle_x" in spec:
-                changes["angle_x"] = _uniform(rng, spec["angle_x"])
-            if "rotate" in spec:
-                axis = rng.normal(size=3)
-                axis /= np.linalg.norm(axis)
-                changes["model_rotation"] = (_uniform(rng, spec["rotate"]), tuple(axis.tolist()))
-            if "scale" in spec:
-                changes["model_scale"] = _colour(rng, spec["scale"])
-            if "model_ambient" in spec:
-                changes["model_ambient"] = tuple(
-                    _colour(rng, spec["model_ambient"]) for _ in range(materials)
-                )
-            if "model_specular" in spec:
-                changes["model_specular"] = tuple(
-                    (s, s, s) for s in (_uniform(rng, spec["model_specular"]) for _ in range(materials))
-                )
-            if "model_shininess" in spec:
-                changes["model_shininess"] = tuple(
-                    _uniform(rng, spec["model_shininess"]) for _ in range(materials)
-                )
-            if "light_position" in spec:
-                changes["light_position"] = _light_position(rng, spec["light_position"])
-            if "light_color" in spec:
-                changes["light_color"] = _colour(rng, spec["light_color"])
-            if "ambient_light" in spec:
-                changes["ambient_light"] = _colour(rng, spec["ambient_light"])
+            starts = _key_presses(spec, base, key_moves or {}, exercise, name)
+        else:
+            count = int(spec.get("count", 1))
+            starts = [(f"{name} {i + 1}" if "count" in spec else name, {}) for i in range(count)]
+        for label, changes in starts:
+            changes = {"variant": name, "label": label, **changes, **_drawn(spec, rng, materials)}
             states.append(replace(base, **changes))
     return states
+
+
+def _drawn(spec: dict[str, Any], rng: np.random.Generator, materials: int) -> dict[str, Any]:
+    """The host state fields a variant draws from its ranges."""
+    changes: dict[str, Any] = {}
+    if "angle_y" in spec:
+        changes["angle_y"] = _uniform(rng, spec["angle_y"])
+    if "angle_x" in spec:
+        changes["angle_x"] = _uniform(rng, spec["angle_x"])
+    if "rotate" in spec:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        changes["model_rotation"] = (_uniform(rng, spec["rotate"]), tuple(axis.tolist()))
+    if "scale" in spec:
+        changes["model_scale"] = _colour(rng, spec["scale"])
+    if "model_ambient" in spec:
+        changes["model_ambient"] = tuple(_colour(rng, spec["model_ambient"]) for _ in range(materials))
+    if "model_specular" in spec:
+        levels = [_uniform(rng, spec["model_specular"]) for _ in range(materials)]
+        changes["model_specular"] = tuple((s, s, s) for s in levels)
+    if "model_shininess" in spec:
+        changes["model_shininess"] = tuple(_uniform(rng, spec["model_shininess"]) for _ in range(materials))
+    if "light_position" in spec:
+        changes["light_position"] = _light_position(rng, spec["light_position"])
+    if "light_color" in spec:
+        changes["light_color"] = _colour(rng, spec["light_color"])
+    if "ambient_light" in spec:
+        changes["ambient_light"] = _colour(rng, spec["ambient_light"])
+    return changes
 
 
 def _light_position(rng: np.random.Generator, bounds: Any) -> Vec3:
@@ -222,33 +222,20 @@ def _light_position(rng: np.random.Generator, bounds: Any) -> Vec3:
             return p  # type: ignore[return-value]
 
 
-def _key_states(
-    spec: dict[str, Any],
-    base: HostState,
-    rng: np.random.Generator,
-    key_moves: dict[str, Vec3],
-    exercise: Exercise,
-    name: str,
-) -> list[HostState]:
-    """Plays the key presses from the base light position, one state every `capture_every`."""
+def _key_presses(
+    spec: dict[str, Any], base: HostState, key_moves: dict[str, Vec3], exercise: Exercise, name: str
+) -> list[tuple[str, dict[str, Any]]]:
+    """Plays the key presses from the base light position: a light position every
+    `capture_every` presses."""
     step = float(exercise.host.get("default_key_step", 0.1))
     moves = {"K": key_moves.get("K", (-step, 0.0, 0.0)), "L": key_moves.get("L", (step, 0.0, 0.0))}
     every = int(spec.get("capture_every", 1))
     position = np.array(base.light_position, dtype=np.float64)
-    states = []
+    starts = []
     for count, key in enumerate(str(spec["presses"]), 1):
         position = position + np.array(moves[key])
-        if count % every:
-            continue
-        light = tuple(float(np.float32(c)) for c in position)
-        changes: dict[str, Any] = {
-            "variant": name,
-            "label": f"{name}: after {count} presses, light at ({', '.join(f'{c:.2f}' for c in light)})",
-            "light_position": light,
-        }
-        if "angle_y" in spec:
-            changes["angle_y"] = _uniform(rng, spec["angle_y"])
-        if "angle_x" in spec:
-            changes["angle_x"] = _uniform(rng, spec["angle_x"])
-        states.append(replace(base, **changes))
-    return states
+        if count % every == 0:
+            light = tuple(float(np.float32(c)) for c in position)
+            where = ", ".join(f"{c:.2f}" for c in light)
+            starts.append((f"{name}: after {count} presses, light at ({where})", {"light_position": light}))
+    return starts

@@ -121,11 +121,15 @@ class Geometry:
         self._buffers: dict[int, tuple[np.ndarray, moderngl.Buffer]] = {}
         self._generation = 0
 
+    def make_room(self, count: int) -> None:
+        """Drops every buffer when `count` more would overflow the cache; call it before
+        fetching the buffers of one draw, so that none of them is dropped midway."""
+        if len(self._buffers) + count > self.MAX_BUFFERS:
+            self.release()
+
     def buffer(self, array: np.ndarray) -> moderngl.Buffer:
         found = self._buffers.get(id(array))
         if found is None:
-            if len(self._buffers) >= self.MAX_BUFFERS:
-                self.release()
             data = np.ascontiguousarray(array, dtype=np.float32)
             found = (array, self._ctx.buffer(data.tobytes()))
             self._buffers[id(array)] = found
@@ -186,11 +190,12 @@ class GLContext:
         self._vaos: dict[tuple[str, tuple[int, ...]], moderngl.VertexArray] = {}
         self._vao_generation = self._geometry.generation
         self._fbo.use()
+        info = self._ctx.info
+        self._info = {k: str(info[k]) for k in ("GL_RENDERER", "GL_VERSION", "GL_VENDOR")}
 
     @property
     def info(self) -> dict[str, str]:
-        info = self._ctx.info
-        return {k: str(info[k]) for k in ("GL_RENDERER", "GL_VERSION", "GL_VENDOR")}
+        return dict(self._info)
 
     @_current
     def compile(self, source: str) -> Program:
@@ -225,6 +230,7 @@ class GLContext:
     def _vertex_array(self, program: Program, draw: Draw) -> moderngl.VertexArray:
         """A vertex array binding only the attributes the program has active (binding an
         inactive one raises KeyError), kept for the next draw of the same arrays."""
+        self._geometry.make_room(len(draw.attributes))
         buffers = [
             (self._geometry.buffer(draw.attributes[name]), f"{dim}f", name)
             for name, dim in program.interface.attributes.items()

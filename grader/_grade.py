@@ -36,7 +36,7 @@ from ._host import LightSpace, LightUniforms, find_light_uniforms, make_draw
 from ._judge import judge_floor_wall_material, judge_keys, judge_light_uniforms
 from ._mistakes import Mistake, load_mistakes
 from ._model import Material
-from ._oracle import Lighting, evaluate
+from ._oracle import Lighting, evaluate, undefined_causes
 from ._report import (
     STATUS_COMPILE_ERROR,
     STATUS_GRADED,
@@ -55,6 +55,7 @@ from ._widget import Widget
 
 # Stands for "any floor/wall material" in the canonical state of Patricio's draw.
 _ANY_MATERIAL = Material("any", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized"
 # A named mistake must match the student's outputs on this fraction of the failing samples.
 MISTAKE_AGREEMENT = 0.9
 _CACHE_ENTRIES = 400
@@ -118,7 +119,8 @@ class _Run:
     submission: _Submission
     failed_samples: list[tuple[HostState, str, str, np.ndarray]] = field(default_factory=list)
     """(state, object, quantity, vertex indices) where the student's outputs are wrong."""
-    non_finite: dict[tuple[str, str], int] = field(default_factory=dict)
+    non_finite: dict[tuple[str, str], HostState] = field(default_factory=dict)
+    """(object, variant label) -> state, where the student's outputs hold NaN or Inf."""
     images: dict[str, np.ndarray] = field(default_factory=dict)
 
 
@@ -269,7 +271,7 @@ class Grader:
                     exercise, program, lights, widget, seed, submission, deadline
                 )
                 results.append(result)
-                findings.extend(_non_finite_findings(exercise, run))
+                findings.extend(self._non_finite_findings(exercise, run))
                 pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
         except GradingTimeout:
             status = STATUS_TIMEOUT
@@ -366,7 +368,7 @@ class Grader:
             found = (colors, positions, int(finite.size - np.count_nonzero(finite)))
             run.submission.outputs[key] = found
         if found[2]:
-            run.non_finite[(obj, state.label)] = found[2]
+            run.non_finite[(obj, state.label)] = state
         return found[0], found[1]
 
     def _evaluate(
@@ -559,6 +561,44 @@ class Grader:
             )
         return None
 
+    def _non_finite_findings(self, exercise: Exercise, run: _Run) -> list[Finding]:
+        """Where the student's shader writes NaN or Inf, and what undefined construct the lab's
+        formula meets there: one finding per exercise."""
+        if not run.non_finite:
+            return []
+        places: set[str] = set()
+        causes: dict[str, int] = {}
+        most, example = 0, ""
+        for (obj, label), state in sorted(run.non_finite.items(), key=lambda kv: kv[0]):
+            key = (_canonical(state, obj), obj, run.space if run.lights.position else "")
+            colors, positions, _ = run.submission.outputs[key]
+            bad = np.flatnonzero(~(np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)))
+            if obj == "figure":
+                index = self.scene.figure.material_index[bad]
+                places.update(
+                    f"Patricio's {self.scene.figure.materials[i].name}" for i in set(index.tolist())
+                )
+            else:
+                places.add(f"the {obj}")
+            nan = np.flatnonzero(np.isnan(colors).any(axis=1) | np.isnan(positions).any(axis=1))
+            for cause in undefined_causes(self.lighting(state, obj), nan):
+                causes[cause] = causes.get(cause, 0) + len(nan)
+            if len(bad) > len(nan):
+                causes[OVERFLOW] = causes.get(OVERFLOW, 0) + len(bad) - len(nan)
+            if len(bad) > most:
+                most, example = len(bad), label
+        why = (
+            f" Likely cause: {max(causes, key=lambda c: causes[c])}."
+            if causes
+            else " GLSL leaves pow(x, y) undefined for x < 0 and for x = 0 with y <= 0, "
+            "normalize() of a zero vector and inverse() of a singular matrix."
+        )
+        message = (
+            f"Exercise {exercise.number}: the shader writes NaN or Inf in {len(run.non_finite)} "
+            f"draws (up to {most} vertices, in {example}), on {', '.join(sorted(places))}.{why}"
+        )
+        return [Finding("non_finite", message, exercise.number)]
+
     def _is_slow(self, run: _Run) -> bool:
         limit = max(SLOW_CAPTURE_S, SLOW_FACTOR * self._fastest_reference_s)
         return run.submission.fastest_figure_s != float("inf") and run.submission.fastest_figure_s > limit
@@ -579,20 +619,3 @@ def _fmt(values: np.ndarray) -> str:
 def _not_graded(exercise: Exercise, message: str, status: str = STATUS_COMPILE_ERROR) -> ExerciseResult:
     checks = [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in exercise.checks]
     return ExerciseResult(exercise.number, exercise.title, 0.0, exercise.max_score, checks, status=status)
-
-
-def _non_finite_findings(exercise: Exercise, run: _Run) -> list[Finding]:
-    findings = []
-    for (obj, label), count in sorted(run.non_finite.items()):
-        place = "Patricio" if obj == "figure" else f"the {obj}"
-        findings.append(
-            Finding(
-                "non_finite",
-                f"Exercise {exercise.number}: the shader writes NaN or Inf on {count} vertices of "
-                f"{place} ({label}). GLSL leaves pow(x, y) undefined for x < 0 and for x = 0 with "
-                "y <= 0, normalize() of a zero vector and inverse() of a singular matrix; guard "
-                "dot(R, V) < 0 before pow and check what you divide by.",
-                exercise.number,
-            )
-        )
-    return findings

@@ -28,6 +28,11 @@ class Lighting:
     specular: np.ndarray  # (n, 3)
     n_dot_l: np.ndarray  # (n,)
     unguarded_specular: np.ndarray  # (n,) the specular term's size were its dot(N, L) guard gone
+    r_dot_v: np.ndarray  # (n,) dot(R, V), the base of pow()
+    shininess: np.ndarray  # (n,)
+    normal_length: np.ndarray  # (n,) |NormalMatrix * normal| before normalizing
+    light_distance: np.ndarray  # (n,) |posFocus - vertex| in SCO
+    model_view_det: float  # det(mat3(view * TG)); 0 makes inverse() undefined
     position: np.ndarray  # (n, 4) clip coordinates
     sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
     selections: dict[str, tuple[np.ndarray, np.ndarray, int]] = field(
@@ -39,6 +44,28 @@ class Lighting:
     @property
     def color(self) -> np.ndarray:
         return self.ambient + self.diffuse + self.specular
+
+
+def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
+    """What GLSL leaves undefined at these vertices, in the construct's words, most common first.
+    Used to explain a student's NaN or Inf, which drivers produce differently."""
+    if len(index) == 0:
+        return []
+    causes = {
+        "inverse() of a singular matrix (the model is scaled by 0)": np.full(
+            len(index), abs(lighting.model_view_det) < 1e-12
+        ),
+        "normalize() of a zero-length normal": lighting.normal_length[index] < 1e-12,
+        "normalize() of a zero vector: the light sits on the vertex": lighting.light_distance[index] < 1e-7,
+        "pow() of a negative base: dot(R, V) < 0 here, and pow(dot(R, V), matshin) is undefined "
+        "for a negative base (llvmpipe gives NaN); return no specular term when dot(R, V) < 0": (
+            lighting.r_dot_v[index] < 0
+        ),
+        "pow(0, 0): dot(R, V) = 0 with matshin = 0": (lighting.r_dot_v[index] == 0)
+        & (lighting.shininess[index] == 0),
+    }
+    counts = {text: int(np.count_nonzero(mask)) for text, mask in causes.items()}
+    return [text for text, count in sorted(counts.items(), key=lambda kv: -kv[1]) if count > len(index) // 2]
 
 
 def _normalize(v: np.ndarray) -> np.ndarray:
@@ -80,10 +107,13 @@ def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool
     model_view = view @ tg
     vertices = np.c_[arrays["vertex"], np.ones(len(arrays["vertex"]))]
     vert_sco = vertices @ model_view.T
-    normal_matrix = np.linalg.inv(model_view[:3, :3].T)
-    n = _normalize(arrays["normal"] @ normal_matrix.T)
+    det = float(np.linalg.det(model_view[:3, :3]))
+    normal_matrix = np.linalg.pinv(model_view[:3, :3].T) if det == 0 else np.linalg.inv(model_view[:3, :3].T)
+    transformed = arrays["normal"] @ normal_matrix.T
+    n = _normalize(transformed)
     light_sco = view @ np.array([*state.light_position, 1.0])
-    l = _normalize(light_sco[:3] - vert_sco[:, :3])  # noqa: E741
+    to_light = light_sco[:3] - vert_sco[:, :3]
+    l = _normalize(to_light)  # noqa: E741
     v = _normalize(-vert_sco[:, :3])
     shin = arrays["matshin"][:, 0]
     materials = (arrays["matamb"], arrays["matdiff"], arrays["matspec"])
@@ -117,12 +147,27 @@ def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool
         for factor in (1.0 - PERTURBATION, 1.0 + PERTURBATION):
             change = np.abs(sum(terms(n, l, v, shin * factor)) - color).max(axis=1)
             sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+    # Where GLSL leaves the formula undefined (a zero-length normal, the light on the vertex, a
+    # singular model matrix) there is nothing to judge: such samples are left out.
+    scale = 1.0 + np.linalg.norm(vert_sco[:, :3], axis=1)
+    undefined = (
+        (np.linalg.norm(transformed, axis=1) < 1e-12)
+        | (np.linalg.norm(to_light, axis=1) < 1e-5 * scale)
+        | (abs(det) < 1e-12)
+        | ~np.isfinite(color).all(axis=1)
+    )
+    sensitivity[undefined] = np.inf
     return Lighting(
         ambient=ambient,
         diffuse=diffuse,
         specular=specular,
         n_dot_l=np.sum(n * l, axis=-1),
         unguarded_specular=np.nan_to_num(unguarded).max(axis=1),
+        r_dot_v=rdv,
+        shininess=shin,
+        normal_length=np.linalg.norm(transformed, axis=1),
+        light_distance=np.linalg.norm(to_light, axis=1),
+        model_view_det=det,
         position=vertices @ (proj @ model_view).T,
         sensitivity=sensitivity,
     )

@@ -114,6 +114,8 @@ class Scene:
         low = self.figure.positions.min(axis=0).astype(np.float64)
         high = self.figure.positions.max(axis=0).astype(np.float64)
         centre = (low + high) / 2
+        if not high[1] > low[1]:
+            raise SceneError(f"{self.model_path}: the model has no height, so TG cannot scale it")
         scale = 2.0 / float(high[1] - low[1])
         tg = glm.scale(glm.mat4(1.0), glm.vec3(scale))
         return glm.translate(tg, -glm.vec3(*centre))

@@ -16,6 +16,11 @@ def _lighting(n: int, sensitivity: float = 0.0) -> Lighting:
         specular=zeros,
         n_dot_l=np.full(n, 0.5),
         unguarded_specular=np.zeros(n),
+        r_dot_v=np.full(n, 0.5),
+        shininess=np.full(n, 10.0),
+        normal_length=np.ones(n),
+        light_distance=np.ones(n),
+        model_view_det=1.0,
         position=np.zeros((n, 4)),
         sensitivity=np.full(n, sensitivity),
     )

@@ -31,7 +31,7 @@ def test_a_fresh_grader_gives_the_same_report(grader):
 def test_nan_output_is_named_with_where(grader):
     report = grade_file(grader, SHADERS / "mistakes" / "nan_output_pow_negative.vert", [2])
     found = [f for f in report.findings if f.kind == "non_finite"]
-    assert found and "NaN" in found[0].message and "pow" in found[0].message
+    assert found and "NaN" in found[0].message and "pow() of a negative base" in found[0].message
     assert "Patricio" in found[0].message or "floor" in found[0].message
 
 
