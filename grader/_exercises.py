@@ -11,6 +11,7 @@ import hashlib
 import json
 import tomllib
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +52,7 @@ class Exercise:
     def max_score(self) -> float:
         return sum(c.points for c in self.checks)
 
-    @property
+    @cached_property
     def reference_source(self) -> str:
         return self.reference.read_text(encoding="utf-8")
 

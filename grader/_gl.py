@@ -10,6 +10,7 @@ zeros). moderngl objects are released explicitly; nothing relies on garbage coll
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -174,6 +175,11 @@ class GLContext:
     """A standalone EGL context with an offscreen framebuffer of `size` x `size`."""
 
     def __init__(self, size: int = 256, backend: str = "egl") -> None:
+        # llvmpipe compiles every new shader with LLVM at its first draw (~45 ms, the floor of
+        # grading a new source); without LLVM's optimisation passes it takes ~15 ms, and a draw
+        # of the lab's shaders costs the same. Other drivers ignore the variable; set it to ""
+        # to keep the passes.
+        os.environ.setdefault("GALLIVM_PERF", "nopt")
         try:
             self._ctx = moderngl.create_standalone_context(require=330, backend=backend)
         except Exception as exc:  # moderngl raises plain Exception when EGL is missing

@@ -135,7 +135,7 @@ class Grader:
             self.settings.scenes_dir, self.settings.reference_dir
         )
         self._gl = gl
-        self._pinned: set[str] = set()
+        self._pinned: dict[str, tuple[Program, LightUniforms]] = {}
         self._reference: _LRU = _LRU()
         self._lighting: _LRU = _LRU()
         self._states: _LRU = _LRU()
@@ -161,10 +161,14 @@ class Grader:
 
     # ---- the reference side, computed once per process -------------------------------------
 
-    def _pinned_program(self, source: str) -> Program:
-        program = self.gl.compile(source)
-        self._pinned.add(source)
-        return program
+    def _pinned_program(self, source: str) -> tuple[Program, LightUniforms]:
+        """A reference or known-mistake program, kept for the life of the process."""
+        found = self._pinned.get(source)
+        if found is None:
+            program = self.gl.compile(source)
+            found = (program, find_light_uniforms(program.interface, self.scene))
+            self._pinned[source] = found
+        return found
 
     def states(self, exercise: Exercise, widget: Widget, seed: int) -> list[HostState]:
         key = (
@@ -182,9 +186,9 @@ class Grader:
         key = (_canonical(state, obj), obj)
         return self._lighting.get_or_make(key, lambda: evaluate(self.scene, state, obj))
 
-    def _capture_pinned(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
-        program = self._pinned_program(source)
-        lights = find_light_uniforms(program.interface, self.scene)
+    def known_outputs(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
+        """fcolor and gl_Position of a reference or known-mistake shader, computed once."""
+        program, lights = self._pinned_program(source)
         key = (program.key, _canonical(state, obj), obj)
 
         def capture() -> tuple[np.ndarray, np.ndarray]:
@@ -413,7 +417,7 @@ class Grader:
         for state in (s for s in states if s.variant in check.variants):
             for obj in objects:
                 student = self._student_capture(run, state, obj, deadline)
-                reference = self._capture_pinned(exercise.reference_source, state, obj)
+                reference = self.known_outputs(exercise.reference_source, state, obj)
                 compared: SampleCompare
                 if check.quantity == "position":
                     compared = compare_positions(student[1], reference[1])
@@ -472,14 +476,10 @@ class Grader:
         if time.perf_counter() > deadline:
             raise GradingTimeout
         student = self._render(run.program, state, run.lights, run.space)
+        program, lights = self._pinned_program(exercise.reference_source)
         reference = self._reference.get_or_make(
-            ("image", exercise.reference_source, _canonical(state, "image")),
-            lambda: self._render(
-                self._pinned_program(exercise.reference_source),
-                state,
-                find_light_uniforms(self._pinned_program(exercise.reference_source).interface, self.scene),
-                "SCA",
-            ),
+            ("image", program.key, replace(state, label="", variant="")),
+            lambda: self._render(program, state, lights, "SCA"),
         )
         compared: ImageCompare = compare_images(student, reference)
         if run.submission.keep_images:
@@ -517,7 +517,7 @@ class Grader:
             agree = total = 0
             for state, obj, quantity, index in run.failed_samples:
                 student = self._student_capture(run, state, obj, deadline)
-                theirs = self._capture_pinned(source, state, obj)
+                theirs = self.known_outputs(source, state, obj)
                 if quantity == "position":
                     ok = compare_positions(student[1][index], theirs[1][index]).ok
                 else:

@@ -213,8 +213,8 @@ def _differs(grader: Grader, exercise: Exercise, source: str, states: list[HostS
     """Whether `source` computes something other than the reference on `states`."""
     for state in states:
         for obj in OBJECTS:
-            mine = grader._capture_pinned(source, state, obj)
-            theirs = grader._capture_pinned(exercise.reference_source, state, obj)
+            mine = grader.known_outputs(source, state, obj)
+            theirs = grader.known_outputs(exercise.reference_source, state, obj)
             if not compare_positions(mine[1], theirs[1]).ok.all():
                 return True
             if not compare_colors(mine[0], theirs[0], grader.lighting(state, obj), "all").ok.all():

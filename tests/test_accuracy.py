@@ -18,7 +18,7 @@ def test_reference_shaders_agree_with_the_oracle(grader, number):
     worst_color = worst_position = 0.0
     for state in grader.states(exercise, parse_widget(CORRECT_WIDGET), grader.settings.seed):
         for obj in OBJECTS:
-            colors, positions = grader._capture_pinned(exercise.reference_source, state, obj)
+            colors, positions = grader.known_outputs(exercise.reference_source, state, obj)
             lighting = grader.lighting(state, obj)
             defined = np.isfinite(lighting.color).all(axis=1)
             worst_color = max(worst_color, float(np.abs(colors - lighting.color)[defined].max()))

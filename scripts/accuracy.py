@@ -1,0 +1,176 @@
+"""Measures what docs/accuracy.md reports and rewrites it:
+
+    .venv/bin/python scripts/accuracy.py
+
+- the oracle's agreement with the reference shaders, per exercise;
+- the mutation score per exercise (the same run as `grader mutants`);
+- how many samples each variant leaves out as too sensitive to judge;
+- how often the grader names the right mistake on the corpus in tests/shaders/.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from grader import Grader, Settings, decode_source, parse_widget
+from grader._compare import UNSTABLE
+from grader._mutants import CORRECT_WIDGET, run_mutants
+from grader._scene import OBJECTS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def oracle_agreement(grader: Grader) -> list[str]:
+    rows = [
+        "| exercise | variants | vertices compared | max colour difference | max position difference |",
+        "|---|---|---|---|---|",
+    ]
+    widget = parse_widget(CORRECT_WIDGET)
+    for number, exercise in sorted(grader.exercises.items()):
+        states = grader.states(exercise, widget, grader.settings.seed)
+        worst_colour = worst_position = 0.0
+        compared = 0
+        for state in states:
+            for obj in OBJECTS:
+                colours, positions = grader.known_outputs(exercise.reference_source, state, obj)
+                lighting = grader.lighting(state, obj)
+                defined = np.isfinite(lighting.sensitivity)
+                worst_colour = max(worst_colour, float(np.abs(colours - lighting.color)[defined].max()))
+                scale = 1.0 + np.abs(lighting.position[:, 3:])
+                worst_position = max(
+                    worst_position, float((np.abs(positions - lighting.position) / scale).max())
+                )
+                compared += int(defined.sum())
+        rows.append(f"| {number} | {len(states)} | {compared} | {worst_colour:.1e} | {worst_position:.1e} |")
+    return rows
+
+
+def left_out(grader: Grader) -> list[str]:
+    rows = ["| exercise | variant | samples | left out |", "|---|---|---|---|"]
+    widget = parse_widget(CORRECT_WIDGET)
+    for number, exercise in sorted(grader.exercises.items()):
+        counts: Counter[str] = Counter()
+        totals: Counter[str] = Counter()
+        for state in grader.states(exercise, widget, grader.settings.seed):
+            for obj in OBJECTS:
+                lighting = grader.lighting(state, obj)
+                counts[state.variant] += int(np.count_nonzero(lighting.sensitivity > UNSTABLE))
+                totals[state.variant] += len(lighting.sensitivity)
+        rows.extend(f"| {number} | {v} | {totals[v]} | {counts[v]} |" for v in totals)
+    return rows
+
+
+def mutation(grader: Grader) -> list[str]:
+    results = run_mutants(grader)
+    rows = ["| exercise | mutants | killed | equivalent | survivors |", "|---|---|---|---|---|"]
+    for number in sorted({r.exercise for r in results}):
+        mine = [r for r in results if r.exercise == number]
+        verdicts = Counter(r.verdict for r in mine)
+        rows.append(
+            f"| {number} | {len(mine)} | {verdicts['killed']} | {verdicts['equivalent']} | "
+            f"{verdicts['survivor']} |"
+        )
+    reasons = sorted(
+        {
+            f"- exercise {r.exercise}: *{r.mutant.description}*: {r.reason}"
+            for r in results
+            if r.verdict == "equivalent"
+        }
+    )
+    return rows + ["", "Equivalent mutants and why:", "", *reasons]
+
+
+def naming(grader: Grader) -> tuple[list[str], str]:
+    corpus = tomllib.loads((ROOT / "tests" / "shaders" / "corpus.toml").read_text())["shader"]
+    rows = ["| shader | exercise | expected | named | right |", "|---|---|---|---|---|"]
+    right = total = 0
+    for entry in (e for e in corpus if e["expect"] == "mistake"):
+        path = ROOT / "tests" / "shaders" / entry["file"]
+        report = grader.grade(
+            decode_source(path.read_bytes(), path.name), entry["exercises"], parse_widget(entry.get("widget"))
+        )
+        for exercise in report.exercises:
+            if report.status in ("compile_error", "timeout"):
+                named = [
+                    report.status.replace("compile_error", "compile_error").replace("timeout", "endless_loop")
+                ]
+            else:
+                named = [exercise.mistake.id, *exercise.mistake.alternatives] if exercise.mistake else ["-"]
+            hit = entry["mistake"] in named
+            right += hit
+            total += 1
+            rows.append(
+                f"| {entry['file']} | {exercise.exercise} | {entry['mistake']} | {' / '.join(named)} | "
+                f"{'yes' if hit else 'no'} |"
+            )
+    return rows, f"{right} of {total} ({100 * right / total:.0f}%)"
+
+
+def main() -> None:
+    started = time.perf_counter()
+    with Grader(Settings(time_limit_s=4.0)) as grader:
+        agreement = oracle_agreement(grader)
+        unstable = left_out(grader)
+        mutants = mutation(grader)
+        named_rows, named = naming(grader)
+        driver = grader.gl.info
+    text = f"""# Accuracy
+
+Every figure here is measured by `.venv/bin/python scripts/accuracy.py` (it rewrites this file),
+on {driver["GL_RENDERER"]}, {driver["GL_VERSION"]}, seed {Settings().seed}; the run took
+{time.perf_counter() - started:.0f} s. The tests in `tests/test_accuracy.py`, `tests/test_stress.py`
+and `tests/test_corpus.py` assert the same properties on every CI run.
+
+## The oracle agrees with the reference shaders
+
+`grader/_oracle.py` is the lab's formula in float64 numpy, fed the same scene data. On every variant
+of every exercise, over Patricio, the floor and the wall (vertices where the formula is defined):
+
+{chr(10).join(agreement)}
+
+Position differences are relative to 1 + |w|. `tests/test_accuracy.py` requires < 1e-4 (colour).
+
+## Mutation score
+
+Mutants derived automatically from each reference shader (`grader mutants`; the full list with
+every mutant's score is in [mutants.md](mutants.md)):
+
+{chr(10).join(mutants)}
+
+## Samples left out as too sensitive to judge
+
+A sample is left out when its reference colour moves by more than {UNSTABLE} under perturbations
+of 1e-4 of its normal, light and view directions or of its shininess (it sits on a branch of the
+formula), or where the formula is undefined. Every other sample gets a slack of 1.5/255 plus 3x
+its sensitivity. On the lab's scene:
+
+{chr(10).join(unstable)}
+
+The stress tests (`tests/test_stress.py`: random scenes, scales 1e-3 to 1e3, shininess 0 to 10,000,
+grazing lights, a light on a vertex, zero-length normals) are where samples get left out.
+
+## Mistakes named
+
+On the corpus of student-like shaders with one mistake each (`tests/shaders/corpus.toml`), the
+name the grader gives is the right one **{named}** of the time. A compile error counts as named
+when the report's status is `compile_error`; an endless loop when it is `timeout`. Where two
+mistakes give the same outputs (reflect(L, N) and a flipped V both negate R.V), both are named.
+
+{chr(10).join(named_rows)}
+
+## Determinism
+
+The same input with the same seed gives a byte-identical JSON report, timing fields aside, from the
+same process or a fresh one: `tests/test_grading.py::test_a_fresh_grader_gives_the_same_report`.
+"""
+    (ROOT / "docs" / "accuracy.md").write_text(text, encoding="utf-8")
+    print(f"docs/accuracy.md written; mistakes named {named}")
+
+
+if __name__ == "__main__":
+    main()
