@@ -68,7 +68,8 @@ def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, i
         selected = sample_mask(where, lighting)
         stable = stable_mask(lighting)
         index = np.flatnonzero(selected & stable)
-        found = (index, color_tolerance(lighting)[index], int(np.count_nonzero(selected & ~stable)))
+        tolerance = color_tolerance(lighting)[index].astype(np.float32)
+        found = (index, tolerance, int(np.count_nonzero(selected & ~stable)))
         lighting.selections[where] = found
     return found
 
@@ -77,6 +78,11 @@ def _color_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # The framebuffer is UNORM: what lies outside [0, 1] is never seen, so a shader that clamps
     # its colour is as right as one that does not.
     return np.abs(np.clip(a, 0, 1) - np.clip(b, 0, 1)).max(axis=1)
+
+
+def color_errors(student: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per vertex, the largest channel difference as seen on screen; inf where NaN."""
+    return np.nan_to_num(_color_error(student, reference), nan=np.inf)
 
 
 def colors_agree(a: np.ndarray, b: np.ndarray, tolerance: np.ndarray) -> np.ndarray:
@@ -141,12 +147,28 @@ class ImageCompare:
         return 1.0 - self.mismatch_fraction
 
 
-def compare_images(student: np.ndarray, reference: np.ndarray) -> ImageCompare:
-    """Position-tolerant compare, both ways, after the Khronos CTS's threshold and position
+IMAGE_COMPARES = ("tolerant", "exact", "mean")
+
+
+def compare_images(student: np.ndarray, reference: np.ndarray, method: str = "tolerant") -> ImageCompare:
+    """Compares two renders.
+
+    tolerant: position-tolerant, both ways, after the Khronos CTS's threshold and position
     deviation compare: a pixel fails if its colour is outside the per-channel range of the other
-    image's 3x3 neighbourhood, widened by PIXEL_THRESHOLD."""
-    mask = _outside_neighbourhood(student, reference) | _outside_neighbourhood(reference, student)
-    return ImageCompare(float(mask.mean()), mask)
+    image's 3x3 neighbourhood, widened by PIXEL_THRESHOLD.
+    exact: a pixel fails if any channel differs by more than PIXEL_THRESHOLD.
+    mean: one course grader's score, 1 - clip(10 * mean |difference| / 255); the mask shows the
+    pixels past PIXEL_THRESHOLD."""
+    if method == "tolerant":
+        mask = _outside_neighbourhood(student, reference) | _outside_neighbourhood(reference, student)
+        return ImageCompare(float(mask.mean()), mask)
+    difference = np.abs(student.astype(np.int16) - reference.astype(np.int16))
+    mask = difference.max(axis=2) > PIXEL_THRESHOLD
+    if method == "exact":
+        return ImageCompare(float(mask.mean()), mask)
+    if method == "mean":
+        return ImageCompare(float(np.clip(10 * difference.mean() / 255, 0, 1)), mask)
+    raise ValueError(f"unknown image compare {method!r}; use one of {', '.join(IMAGE_COMPARES)}")
 
 
 def difference_image(student: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -167,8 +167,10 @@ def variant_states(
     seed: int,
     floor_wall: Material | None = None,
     key_moves: dict[str, Vec3] | None = None,
+    scale: float = 1.0,
 ) -> list[HostState]:
-    """Every host state exercise `exercise` is graded under, in file order."""
+    """Every host state exercise `exercise` is graded under, in file order; `scale` multiplies
+    how many states each variant draws (at least one)."""
     base = base_state(exercise, scene, floor_wall)
     materials = len(scene.figure.materials)
     states: list[HostState] = []
@@ -176,9 +178,9 @@ def variant_states(
         name = str(spec["name"])
         rng = _rng(seed, spec)
         if "presses" in spec:
-            starts = _key_presses(spec, base, key_moves or {}, exercise, name)
+            starts = _key_presses(spec, base, key_moves or {}, exercise, name, scale)
         else:
-            count = int(spec.get("count", 1))
+            count = max(1, round(int(spec.get("count", 1)) * scale))
             starts = [(f"{name} {i + 1}" if "count" in spec else name, {}) for i in range(count)]
         for label, changes in starts:
             changes = {"variant": name, "label": label, **changes, **_drawn(spec, rng, materials)}
@@ -224,13 +226,18 @@ def _light_position(rng: np.random.Generator, bounds: Any) -> Vec3:
 
 
 def _key_presses(
-    spec: dict[str, Any], base: HostState, key_moves: dict[str, Vec3], exercise: Exercise, name: str
+    spec: dict[str, Any],
+    base: HostState,
+    key_moves: dict[str, Vec3],
+    exercise: Exercise,
+    name: str,
+    scale: float,
 ) -> list[tuple[str, dict[str, Any]]]:
     """Plays the key presses from the base light position: a light position every
     `capture_every` presses."""
     step = float(exercise.host.get("default_key_step", 0.1))
     moves = {"K": key_moves.get("K", (-step, 0.0, 0.0)), "L": key_moves.get("L", (step, 0.0, 0.0))}
-    every = int(spec.get("capture_every", 1))
+    every = max(1, round(int(spec.get("capture_every", 1)) / scale))
     position = np.array(base.light_position, dtype=np.float64)
     starts = []
     for count, key in enumerate(str(spec["presses"]), 1):

@@ -174,7 +174,7 @@ def _current(method: _F) -> _F:
 class GLContext:
     """A standalone EGL context with an offscreen framebuffer of `size` x `size`."""
 
-    def __init__(self, size: int = 256, backend: str = "egl") -> None:
+    def __init__(self, size: int = 256, backend: str = "egl", samples: int = 0) -> None:
         # llvmpipe compiles every new shader with LLVM at its first draw (~45 ms, the floor of
         # grading a new source); without LLVM's optimisation passes it takes ~15 ms, and a draw
         # of the lab's shaders costs the same. Other drivers ignore the variable; set it to ""
@@ -191,6 +191,13 @@ class GLContext:
         self._color = self._ctx.renderbuffer((size, size), 4)
         self._depth = self._ctx.depth_renderbuffer((size, size))
         self._fbo = self._ctx.framebuffer([self._color], self._depth)
+        # With multisampling, images are drawn into a multisampled framebuffer and resolved
+        # into the plain one, which is also the one bound for transform feedback.
+        self._msaa: tuple[moderngl.Renderbuffer, moderngl.Renderbuffer, moderngl.Framebuffer] | None = None
+        if samples:
+            color = self._ctx.renderbuffer((size, size), 4, samples=samples)
+            depth = self._ctx.depth_renderbuffer((size, size), samples=samples)
+            self._msaa = (color, depth, self._ctx.framebuffer([color], depth))
         self._geometry = Geometry(self._ctx)
         self._programs: dict[str, Program] = {}
         self._vaos: dict[tuple[str, tuple[int, ...]], moderngl.VertexArray] = {}
@@ -269,20 +276,24 @@ class GLContext:
             data = np.frombuffer(out.read(), dtype=np.float32).reshape(-1, _FLOATS_PER_VERTEX)
         finally:
             out.release()
-        return data[:, :3].copy(), data[:, 3:].copy()
+        return data[:, :3], data[:, 3:]
 
     @_current
     def render(self, program: Program, draws: Sequence[Draw], clear_color: Sequence[float]) -> np.ndarray:
         """Draws `draws` with depth test into the offscreen framebuffer; returns (size, size, 3)
         uint8 RGB, top row first."""
-        self._fbo.use()
+        target = self._fbo if self._msaa is None else self._msaa[2]
+        target.use()
         self._ctx.viewport = (0, 0, self.size, self.size)
         self._ctx.enable(moderngl.DEPTH_TEST)
-        self._fbo.clear(*clear_color, 1.0, depth=1.0)
+        target.clear(*clear_color, 1.0, depth=1.0)
         for draw in draws:
             program.set_uniforms(draw.uniforms)
             self._vertex_array(program, draw).render(moderngl.TRIANGLES, vertices=draw.vertex_count)
         self._ctx.disable(moderngl.DEPTH_TEST)
+        if self._msaa is not None:
+            self._ctx.copy_framebuffer(self._fbo, self._msaa[2])
+            self._fbo.use()
         self._check("rendering")
         pixels = np.frombuffer(self._fbo.read(components=3), dtype=np.uint8)
         return pixels.reshape(self.size, self.size, 3)[::-1].copy()
@@ -299,9 +310,8 @@ class GLContext:
                 program.release()
             self._programs.clear()
             self._geometry.release()
-            self._fbo.release()
-            self._color.release()
-            self._depth.release()
+            for resource in (self._fbo, self._color, self._depth, *(self._msaa or ())):
+                resource.release()
         self._ctx.release()
 
     def __enter__(self) -> GLContext:

@@ -21,13 +21,14 @@ import numpy as np
 from ._compare import (
     ImageCompare,
     SampleCompare,
+    color_errors,
     color_tolerance,
     colors_agree,
-    compare_colors,
     compare_images,
     compare_positions,
     difference_image,
     partial_credit,
+    selection,
 )
 from ._errors import GradingTimeout
 from ._exercises import Check, Exercise, load_exercises, select, variant_states
@@ -95,6 +96,16 @@ def _canonical(state: HostState, obj: str) -> HostState:
     )
 
 
+@dataclass(frozen=True)
+class _Differences:
+    """The student's and the reference's outputs for one draw, and how they differ."""
+
+    student: tuple[np.ndarray, np.ndarray]
+    reference: tuple[np.ndarray, np.ndarray]
+    color_error: np.ndarray  # (n,), inf where the student wrote NaN
+    positions: SampleCompare
+
+
 @dataclass
 class _Submission:
     """What one submission's exercises share: its captures (each object is drawn once per
@@ -104,6 +115,7 @@ class _Submission:
 
     outputs: dict[Hashable, tuple[np.ndarray, np.ndarray, int]] = field(default_factory=dict)
     """(fcolor, gl_Position, how many vertices have a NaN or Inf) per canonical state."""
+    differences: dict[Hashable, _Differences] = field(default_factory=dict)
     fastest_figure_s: float = float("inf")
     """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
 
@@ -145,7 +157,7 @@ class Grader:
     @property
     def gl(self) -> GLContext:
         if self._gl is None:
-            self._gl = GLContext(self.settings.image_size)
+            self._gl = GLContext(self.settings.image_size, samples=self.settings.msaa_samples)
         return self._gl
 
     def close(self) -> None:
@@ -199,6 +211,14 @@ class Grader:
             return out
 
         return self._reference.get_or_make(key, capture)
+
+    def warm(self) -> None:
+        """Computes the reference side of every exercise (captures, oracle, images) before the
+        first submission, as a worker does when it starts, so that no student waits for it."""
+        blue = self.scene.reference_plastic
+        widget = Widget(floor_wall_material=blue)
+        for number, exercise in self.exercises.items():
+            self.grade(Source(exercise.reference_source, f"ex{number}.vert"), [number], widget)
 
     # ---- grading -----------------------------------------------------------------------------
 
@@ -388,19 +408,39 @@ class Grader:
             elif check.kind == "light_uniforms":
                 checks.append(judge_light_uniforms(check, run.lights))
             elif check.kind == "image":
-                checks.append(self._image_check(exercise, check, states, run, deadline))
+                if self.settings.image_checks:
+                    checks.append(self._image_check(exercise, check, states, run, deadline))
             else:
                 result, skipped = self._capture_check(exercise, check, states, run, deadline)
                 checks.append(result)
                 left_out += skipped
+        score = sum(c.score for c in checks)
+        graded = sum(c.max_score for c in checks)
+        if graded < exercise.max_score:  # image checks skipped: the rest stands for the whole
+            score = score * exercise.max_score / graded
         return ExerciseResult(
             exercise=exercise.number,
             title=exercise.title,
-            score=round(sum(c.score for c in checks), 2),
+            score=round(score, 2),
             max_score=exercise.max_score,
             checks=checks,
             samples_left_out=left_out,
         )
+
+    def _differences(
+        self, exercise: Exercise, run: _Run, state: HostState, obj: str, deadline: float
+    ) -> _Differences:
+        """How the student's outputs differ from the reference's for one draw, computed once
+        per submission however many checks look at it."""
+        key = (exercise.reference_source, _canonical(state, obj), obj, run.space)
+        found = run.submission.differences.get(key)
+        if found is None:
+            student = self._student_capture(run, state, obj, deadline)
+            reference = self.known_outputs(exercise.reference_source, state, obj)
+            positions = compare_positions(student[1], reference[1])
+            found = _Differences(student, reference, color_errors(student[0], reference[0]), positions)
+            run.submission.differences[key] = found
+        return found
 
     def _capture_check(
         self,
@@ -414,29 +454,30 @@ class Grader:
         worst: tuple[float, HostState, str, int, np.ndarray, np.ndarray] | None = None
         failing: list[tuple[HostState, str, str, np.ndarray]] = []
         objects = OBJECTS if check.quantity == "position" else check.objects
+        position = check.quantity == "position"
         for state in (s for s in states if s.variant in check.variants):
             for obj in objects:
-                student = self._student_capture(run, state, obj, deadline)
-                reference = self.known_outputs(exercise.reference_source, state, obj)
-                compared: SampleCompare
-                if check.quantity == "position":
-                    compared = compare_positions(student[1], reference[1])
-                    got, want = student[1], reference[1]
+                found = self._differences(exercise, run, state, obj, deadline)
+                if position:
+                    index, good, error = found.positions.index, found.positions.ok, found.positions.error
                 else:
-                    compared = compare_colors(
-                        student[0], reference[0], self.lighting(state, obj), check.where
-                    )
-                    got, want = student[0], reference[0]
-                ok += int(np.count_nonzero(compared.ok))
-                total += len(compared.ok)
-                left_out += compared.left_out
-                if not compared.ok.all():
-                    bad = compared.index[~compared.ok]
+                    index, tolerance, skipped = selection(self.lighting(state, obj), check.where)
+                    error = found.color_error[index]
+                    good = error <= tolerance
+                    left_out += skipped
+                ok += int(np.count_nonzero(good))
+                total += len(good)
+                if not good.all():
+                    bad = index[~good]
                     failing.append((state, obj, check.quantity, bad))
-                    errors = compared.error[~compared.ok]
-                    i = int(np.argmax(errors))
-                    if worst is None or errors[i] > worst[0]:
-                        worst = (float(errors[i]), state, obj, int(bad[i]), got[bad[i]], want[bad[i]])
+                    i = int(np.argmax(error[~good]))
+                    if worst is None or error[~good][i] > worst[0]:
+                        got, want = (
+                            (found.student[1], found.reference[1])
+                            if position
+                            else (found.student[0], found.reference[0])
+                        )
+                        worst = (float(error[~good][i]), state, obj, int(bad[i]), got[bad[i]], want[bad[i]])
         fraction = ok / total if total else 1.0
         score = partial_credit(check.points, fraction)
         passed = score >= check.points
@@ -481,7 +522,7 @@ class Grader:
             ("image", program.key, replace(state, label="", variant="")),
             lambda: self._render(program, state, lights, "SCA"),
         )
-        compared: ImageCompare = compare_images(student, reference)
+        compared: ImageCompare = compare_images(student, reference, self.settings.image_compare)
         if run.submission.keep_images:
             run.images.update(
                 student=student,

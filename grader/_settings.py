@@ -6,6 +6,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._errors import UsageError
+
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENES = PROJECT_ROOT / "scenes"
 DEFAULT_REFERENCE_SHADERS = PROJECT_ROOT / "reference_shaders"
@@ -23,10 +25,30 @@ class Settings:
     max_source_bytes: int = 256 * 1024
     image_size: int = 256
     """Side of the square images rendered for the image check and the difference picture."""
+    msaa_samples: int = 0
+    """Multisampling of the rendered images (0: off)."""
+    variant_scale: float = 1.0
+    """Scales how many states each variant draws (at least one each)."""
+    image_checks: bool = True
+    """False grades from the captured samples alone: image checks are skipped and each
+    exercise's other checks are scaled to its full points."""
+    image_compare: str = "tolerant"
+    """How images are compared: "tolerant" (3x3 position-tolerant), "exact" (per pixel, with a
+    threshold) or "mean" (mean absolute difference, as some course graders do)."""
     scenes_dir: Path = DEFAULT_SCENES
     reference_dir: Path = DEFAULT_REFERENCE_SHADERS
     model_path: Path | None = None
     """An OBJ to use instead of scenes/scene.toml's model (e.g. the course's Patricio.obj)."""
+
+    def __post_init__(self) -> None:
+        if self.image_compare not in ("tolerant", "exact", "mean"):
+            raise UsageError(f"image_compare must be tolerant, exact or mean, not {self.image_compare!r}")
+        if not 8 <= self.image_size <= 4096:
+            raise UsageError(f"image_size must be between 8 and 4096, not {self.image_size}")
+        if self.variant_scale <= 0:
+            raise UsageError(f"variant_scale must be positive, not {self.variant_scale}")
+        if self.time_limit_s <= 0:
+            raise UsageError(f"the time limit must be positive, not {self.time_limit_s}")
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:

@@ -47,6 +47,7 @@ def _start_worker(settings: Settings) -> None:
     cache.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(cache))
     _grader = Grader(settings)
+    _grader.warm()
 
 
 def _run_job(job: GradeJob) -> Report:

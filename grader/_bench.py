@@ -1,0 +1,269 @@
+"""Run time against error: grades the corpus in tests/shaders/ under settings that trade time
+for accuracy, against a ground truth made with the most expensive settings, and measures the
+targets of a warm worker and of a batch.
+
+    grader bench [--out docs] [--quick]
+
+Every configuration grades sources it has never seen (a unique comment is appended), so each
+pays the driver's compile as a new student's shader does.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import io
+import json
+import os
+import pstats
+import statistics
+import time
+import tomllib
+import uuid
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ._grade import Grader
+from ._host import find_light_uniforms, make_draw
+from ._report import Report
+from ._scene import OBJECTS
+from ._settings import PROJECT_ROOT, Settings
+from ._source import Source
+from ._widget import Widget, parse_widget
+from ._worker import GradeJob, WorkerPool
+
+CORPUS = PROJECT_ROOT / "tests" / "shaders"
+FINAL_WIDGET = {
+    "floor_wall_material": {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100},
+    "key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]},
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    source: str
+    exercises: tuple[int, ...]
+    widget: dict[str, Any]
+
+
+def load_cases(limit: int | None = None) -> list[Case]:
+    """The corpus, less the shaders whose grading does not depend on the settings (compile
+    errors) or that only measure the time limit (endless loops)."""
+    entries = tomllib.loads((CORPUS / "corpus.toml").read_text(encoding="utf-8"))["shader"]
+    cases = [
+        Case(
+            e["file"],
+            (CORPUS / e["file"]).read_text(encoding="utf-8"),
+            tuple(e["exercises"]),
+            e.get("widget", {}),
+        )
+        for e in entries
+        if e.get("mistake") not in ("compile_error", "endless_loop")
+    ]
+    return cases[:limit] if limit else cases
+
+
+def _fresh(source: str) -> Source:
+    return Source(f"{source}\n// {uuid.uuid4()}\n", "bench.vert")
+
+
+@dataclass(frozen=True)
+class Run:
+    label: str
+    settings: Settings
+    seconds_per_submission: float
+    reports: dict[str, Report]
+
+
+def run_configuration(label: str, settings: Settings, cases: list[Case]) -> Run:
+    with Grader(settings) as grader:
+        grader.warm()
+        reports: dict[str, Report] = {}
+        started = time.perf_counter()
+        for case in cases:
+            reports[case.name] = grader.grade(
+                _fresh(case.source), case.exercises, parse_widget(case.widget or None)
+            )
+        elapsed = time.perf_counter() - started
+    return Run(label, settings, elapsed / len(cases), reports)
+
+
+def errors(run: Run, truth: Run) -> dict[str, float]:
+    """How far a run's grades are from the ground truth's."""
+    score_error: list[float] = []
+    verdicts = checks = disagree_checks = 0
+    for name, report in run.reports.items():
+        for mine, theirs in zip(report.exercises, truth.reports[name].exercises, strict=True):
+            score_error.append(abs(mine.score - theirs.score))
+            verdicts += (mine.score == mine.max_score) != (theirs.score == theirs.max_score)
+            theirs_by_name = {c.name: c.passed for c in theirs.checks}
+            for check in mine.checks:
+                if check.name in theirs_by_name:
+                    checks += 1
+                    disagree_checks += check.passed != theirs_by_name[check.name]
+    return {
+        "mean_score_error": statistics.fmean(score_error),
+        "max_score_error": max(score_error),
+        "exercise_verdicts_flipped": verdicts / len(score_error),
+        "check_verdicts_flipped": disagree_checks / max(checks, 1),
+    }
+
+
+def configurations(quick: bool) -> list[tuple[str, Settings]]:
+    base = Settings()
+    sweep: list[tuple[str, Settings]] = [("default (256 px, no MSAA, variants x1, images, tolerant)", base)]
+    sizes = (64, 512) if quick else (32, 64, 128, 512)
+    sweep += [(f"image {n} px", replace(base, image_size=n)) for n in sizes]
+    sweep += [("MSAA 4x", replace(base, msaa_samples=4))]
+    scales = (0.34,) if quick else (0.34, 0.5, 2.0)
+    sweep += [(f"variants x{s:g}", replace(base, variant_scale=s)) for s in scales]
+    sweep += [("samples alone (no images)", replace(base, image_checks=False))]
+    sweep += [(f"image compare: {m}", replace(base, image_compare=m)) for m in ("exact", "mean")]
+    return sweep
+
+
+GROUND_TRUTH = Settings(image_size=512, msaa_samples=4, variant_scale=2.0)
+
+
+def floor_seconds(grader: Grader, cases: list[Case]) -> float:
+    """The bare floor per shader: one compile, one capture and one draw of a new source."""
+    state = grader.states(grader.exercises[2], Widget(), grader.settings.seed)[0]
+    started = time.perf_counter()
+    for case in cases:
+        program = grader.gl.compile(_fresh(case.source).text)
+        lights = find_light_uniforms(program.interface, grader.scene)
+        draws = [make_draw(program.interface, grader.scene, state, obj, lights) for obj in OBJECTS]
+        grader.gl.capture(program, draws[0])
+        grader.gl.render(program, draws, grader.scene.clear_color)
+        grader.gl.forget(program)
+    return (time.perf_counter() - started) / len(cases)
+
+
+def batch_seconds(cases: list[Case], jobs: int) -> float:
+    """Wall time per shader of a batch through the warm worker pool."""
+    settings = Settings()
+    with WorkerPool(settings, jobs=jobs) as pool:
+        warm = [
+            pool.submit(GradeJob(_fresh(cases[0].source), cases[0].exercises, cases[0].widget))
+            for _ in range(jobs)
+        ]
+        for future in warm:
+            future.result()
+        started = time.perf_counter()
+        futures = [pool.submit(GradeJob(_fresh(c.source), c.exercises, c.widget)) for c in cases]
+        for future in futures:
+            future.result()
+        return (time.perf_counter() - started) / len(cases)
+
+
+def targets(cases: list[Case]) -> tuple[dict[str, float], str]:
+    results: dict[str, float] = {}
+    with Grader() as grader:
+        grader.warm()
+        results["floor_s"] = floor_seconds(grader, cases)
+        final = (CORPUS / "correct" / "ex6_final.vert").read_text()
+        widget = parse_widget(FINAL_WIDGET)
+        times = []
+        for _ in range(9):
+            started = time.perf_counter()
+            grader.grade(_fresh(final), None, widget)
+            times.append(time.perf_counter() - started)
+        results["one_shader_all_six_median_s"] = statistics.median(times)
+        references = {n: e.reference_source for n, e in grader.exercises.items()}
+        times = []
+        for _ in range(7):
+            started = time.perf_counter()
+            for number, source in references.items():
+                grader.grade(_fresh(source), [number], widget)
+            times.append(time.perf_counter() - started)
+        results["six_distinct_shaders_median_s"] = statistics.median(times)
+        profiler = cProfile.Profile()
+        profiler.enable()
+        grader.grade(_fresh(final), None, widget)
+        profiler.disable()
+        out = io.StringIO()
+        pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(12)
+    for jobs in sorted({1, os.cpu_count() or 1}):
+        results[f"batch_jobs{jobs}_s_per_shader"] = batch_seconds(cases, jobs)
+    return results, out.getvalue()
+
+
+def plot(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(8, 5), dpi=110)
+    for row in rows:
+        axis.scatter(row["ms"], row["mean_score_error"], s=30)
+        axis.annotate(
+            row["label"],
+            (row["ms"], row["mean_score_error"]),
+            fontsize=7,
+            xytext=(4, 3),
+            textcoords="offset points",
+        )
+    axis.set_xlabel("grading time per submission (ms, warm worker, new source)")
+    axis.set_ylabel("mean |score - ground truth| per exercise (points of 10)")
+    axis.set_title("Run time against error")
+    axis.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+def run_bench(out: Path, quick: bool = False) -> str:
+    cases = load_cases(12 if quick else None)
+    truth = run_configuration("ground truth (512 px, MSAA 4x, variants x2)", GROUND_TRUTH, cases)
+    rows = []
+    for label, settings in configurations(quick):
+        run = run_configuration(label, settings, cases)
+        rows.append({"label": label, "ms": 1000 * run.seconds_per_submission, **errors(run, truth)})
+    rows.append({"label": truth.label, "ms": 1000 * truth.seconds_per_submission, **errors(truth, truth)})
+    measured, profile = targets(cases)
+    out.mkdir(parents=True, exist_ok=True)
+    plot(rows, out / "bench.png")
+    (out / "bench.json").write_text(json.dumps({"rows": rows, "targets": measured}, indent=2) + "\n")
+    lines = [
+        "| setting | ms per submission | mean score error | max score error "
+        "| exercise verdicts flipped | check verdicts flipped |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['label']} | {row['ms']:.0f} | {row['mean_score_error']:.3f} "
+            f"| {row['max_score_error']:.2f} | "
+            f"{row['exercise_verdicts_flipped']:.1%} | {row['check_verdicts_flipped']:.1%} |"
+        )
+    floor = measured["floor_s"]
+    lines += [
+        "",
+        "| target | measured | goal |",
+        "|---|---|---|",
+        f"| bare floor per shader (compile + capture + draw) | {floor * 1000:.0f} ms | |",
+    ]
+    for key, value in measured.items():
+        if key.startswith("batch_"):
+            lines.append(
+                f"| {key.replace('_', ' ')} | {value * 1000:.0f} ms = {value / floor:.2f}x the floor "
+                "| <= 1.5x (stretch 1.2x) |"
+            )
+    lines.append(
+        "| one shader, all six exercises, warm (median) "
+        f"| {measured['one_shader_all_six_median_s'] * 1000:.0f} ms | <= 100 ms |"
+    )
+    lines.append(
+        "| six distinct shaders, one per exercise (median) "
+        f"| {measured['six_distinct_shaders_median_s'] * 1000:.0f} ms | <= 350 ms |"
+    )
+    lines += [
+        "",
+        "Where the time of one all-six grading goes (cProfile, by own time):",
+        "",
+        "```",
+        profile.strip(),
+        "```",
+    ]
+    return "\n".join(lines) + "\n"
