@@ -235,7 +235,7 @@ class Grader:
         the report carries the student, reference and difference pictures.
 
         A byte-identical source with the same exercises, widget values and seed gets its earlier
-        report again (copies happen in a class)."""
+        report again (copies happen in a class), unless pictures are asked for."""
         widget = widget or Widget()
         seed = self.settings.seed if seed is None else seed
         chosen = select(self.exercises, list(exercises) if exercises else None)
@@ -245,14 +245,15 @@ class Grader:
             tuple(e.number for e in chosen),
             json.dumps(widget.to_json(), sort_keys=True),
             seed,
-            images,
         )
-        earlier: Report | None = self._results.get(key)
+        earlier: Report | None = None if images else self._results.get(key)
         if earlier is not None:
             self._results.move_to_end(key)
             return replace(earlier, timing={"total": time.perf_counter() - started, "reused": 1.0})
         report = self._grade(source, chosen, widget, seed, images, started)
-        if report.status != STATUS_TIMEOUT:  # the machine's load, not the source, may cause one
+        # A timeout may come from the machine's load rather than the source; pictures are too
+        # big to keep by the hundred.
+        if report.status != STATUS_TIMEOUT and not images:
             self._results.get_or_make(key, lambda: report)
         return report
 
