@@ -8,19 +8,34 @@ on the lab's six exercises under headless EGL.
 
 from __future__ import annotations
 
+from ._batch import (
+    StudentResult,
+    StudentWork,
+    ZipLimits,
+    discover_class,
+    grade_class,
+    read_class_zip,
+    results_csv,
+    results_json,
+)
+from ._bundle import build_gradescope_bundle, run_autograder
 from ._errors import (
     GLError,
     GraderError,
+    InvalidClass,
     InvalidSubmission,
     InvalidWidget,
     SceneError,
     UnknownExercise,
     UsageError,
 )
+from ._formats import to_gradescope, to_junit, to_prairielearn
 from ._grade import Grader
 from ._report import CheckResult, CompileResult, ExerciseResult, Finding, MistakeMatch, Report, to_text
+from ._selftest import Selftest, SelftestResult, run_selftest
 from ._settings import Settings
 from ._source import Source, decode_source
+from ._submission import GradedShader, Submission, SubmissionReport, find_submission, grade_submission
 from ._widget import Widget, load_widget_text, parse_widget
 
 __all__ = [
@@ -29,20 +44,54 @@ __all__ = [
     "ExerciseResult",
     "Finding",
     "GLError",
+    "GradedShader",
     "Grader",
     "GraderError",
+    "InvalidClass",
     "InvalidSubmission",
     "InvalidWidget",
     "MistakeMatch",
     "Report",
     "SceneError",
+    "Selftest",
+    "SelftestResult",
+    "ServiceSettings",
     "Settings",
     "Source",
+    "StudentResult",
+    "StudentWork",
+    "Submission",
+    "SubmissionReport",
     "UnknownExercise",
     "UsageError",
     "Widget",
+    "ZipLimits",
+    "build_gradescope_bundle",
+    "create_app",
     "decode_source",
+    "discover_class",
+    "find_submission",
+    "grade_class",
+    "grade_submission",
     "load_widget_text",
     "parse_widget",
+    "read_class_zip",
+    "results_csv",
+    "results_json",
+    "run_autograder",
+    "run_selftest",
+    "to_gradescope",
+    "to_junit",
+    "to_prairielearn",
     "to_text",
 ]
+
+
+def __getattr__(name: str) -> object:
+    # The HTTP service is imported only when asked for: FastAPI and its kin cost ~0.6 s, which
+    # every worker process and every `grader grade` would otherwise pay.
+    if name in ("ServiceSettings", "create_app"):
+        from . import _service
+
+        return getattr(_service, name)
+    raise AttributeError(f"module 'grader' has no attribute {name!r}")

@@ -7,7 +7,8 @@ raised past the grading call. What is raised is either the caller's fault or the
     ├── UsageError            the caller asked for something that cannot be done
     │   ├── UnknownExercise
     │   ├── InvalidWidget     widget values of the wrong shape, type or range
-    │   └── InvalidSubmission empty, binary, non-UTF-8 or oversized source
+    │   ├── InvalidSubmission empty, binary, non-UTF-8 or oversized source
+    │   └── InvalidClass      a class folder or zip that cannot be graded at all
     ├── SceneError            a scene, exercise or model file is broken (a teacher's edit)
     └── GLError               the GL driver misbehaved (no context, a GL error after a call)
 
@@ -36,6 +37,11 @@ class InvalidWidget(UsageError):
 
 class InvalidSubmission(UsageError):
     pass
+
+
+class InvalidClass(UsageError):
+    """A class folder or zip that cannot be graded at all (no student folders, not a zip, over
+    the limits)."""
 
 
 class SceneError(GraderError):

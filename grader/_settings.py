@@ -23,6 +23,8 @@ class Settings:
     time_limit_s: float = 20.0
     """Wall-clock limit of one grading; past it the result is a timeout."""
     max_source_bytes: int = 256 * 1024
+    worker_memory_mb: int | None = 4096
+    """Address-space limit of each grading worker (RLIMIT_AS); None for none."""
     image_size: int = 256
     """Side of the square images rendered for the image check and the difference picture."""
     msaa_samples: int = 0
@@ -60,6 +62,8 @@ class Settings:
             values["time_limit_s"] = float(os.environ["GRADER_TIME_LIMIT"])
         if "GRADER_MODEL" in os.environ:
             values["model_path"] = Path(os.environ["GRADER_MODEL"])
+        if "GRADER_WORKER_MEMORY_MB" in os.environ:
+            values["worker_memory_mb"] = int(os.environ["GRADER_WORKER_MEMORY_MB"]) or None
         if "GRADER_IMAGE_SIZE" in os.environ:
             values["image_size"] = int(os.environ["GRADER_IMAGE_SIZE"])
         values.update({k: v for k, v in overrides.items() if v is not None})

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import resource
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from typing import Any
@@ -38,16 +39,21 @@ _grader: Any = None
 _settings: Any = None
 
 
-def _start_worker(settings: Settings) -> None:
+def _start_worker(settings: Settings, warm: bool = True) -> None:
     global _grader, _settings
     from ._grade import Grader
 
     _settings = settings
+    if settings.worker_memory_mb:
+        # A shader that makes the driver allocate without end fails here, not the machine.
+        limit = settings.worker_memory_mb * 1024 * 1024
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     cache = settings.scenes_dir.parent / ".cache" / "mesa"
     cache.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(cache))
     _grader = Grader(settings)
-    _grader.warm()
+    if warm:
+        _grader.warm()
 
 
 def _run_job(job: GradeJob) -> Report:
@@ -103,14 +109,17 @@ class WorkerPool:
         jobs: int | None = None,
         max_tasks: int = 200,
         kill_grace_s: float = KILL_GRACE_S,
+        warm: bool = True,
     ) -> None:
+        """`warm`: each worker computes the reference side of every exercise when it starts
+        (worth it for a service or a batch, not for one grading)."""
         self.settings = settings
         self.kill_grace_s = kill_grace_s
         self._pool = ProcessPool(
             max_workers=jobs or os.cpu_count() or 1,
             max_tasks=max_tasks,
             initializer=_start_worker,
-            initargs=(settings,),
+            initargs=(settings, warm),
             context=multiprocessing.get_context("spawn"),
         )
 

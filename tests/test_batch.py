@@ -1,0 +1,294 @@
+"""Grading a class: the layout rules, a zip read safely, rows and their CSV/JSON, and
+`grader batch` end to end."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import stat
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from conftest import REFERENCES, ROOT, SHADERS
+from grader import InvalidClass, Settings
+from grader._batch import (
+    StudentResult,
+    StudentWork,
+    ZipLimits,
+    discover_class,
+    plan_student,
+    read_class_zip,
+    results_csv,
+    results_json,
+    student_result,
+)
+from grader._report import CompileResult, ExerciseResult, Report
+
+EXERCISES = [1, 2, 3, 4, 5, 6]
+LIMIT = 256 * 1024
+SHADER = b"#version 330 core\nvoid main() {}\n"
+WIDGET = {"key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]}}
+
+
+def plan(files: dict[str, bytes], student: str = "ana") -> StudentWork:
+    return plan_student(student, files, EXERCISES, LIMIT)
+
+
+def test_exercise_files_are_graded_for_their_exercise():
+    work = plan({"ex2.vert": SHADER, "EX5.VERT": SHADER, "notes.txt": b"hi"})
+    assert [(f.name, f.exercises) for f in work.files] == [("ex2.vert", (2,)), ("EX5.VERT", (5,))]
+    assert work.problems == ()
+
+
+def test_a_lone_shader_is_graded_for_all_six():
+    work = plan({"phong.vert": SHADER})
+    assert [(f.name, f.exercises) for f in work.files] == [("phong.vert", (1, 2, 3, 4, 5, 6))]
+
+
+def test_a_lone_shader_beside_exercise_files_covers_the_rest():
+    work = plan({"ex1.vert": SHADER, "final.vert": SHADER})
+    assert [(f.name, f.exercises) for f in work.files] == [
+        ("ex1.vert", (1,)),
+        ("final.vert", (2, 3, 4, 5, 6)),
+    ]
+
+
+def test_the_widget_applies_to_all_the_students_files():
+    work = plan({"ex3.vert": SHADER, "ex6.vert": SHADER, "widget.json": json.dumps(WIDGET).encode()})
+    assert work.widget == {"key_moves": {"K": [-0.1, 0.0, 0.0], "L": [0.1, 0.0, 0.0]}}
+    assert all(job.widget == work.widget for job in work.jobs())
+
+
+@pytest.mark.parametrize(
+    ("files", "graded", "words"),
+    [
+        ({}, [], "no .vert file"),
+        ({"a.vert": SHADER, "b.vert": SHADER}, [], "cannot tell which shader to grade among a.vert, b.vert"),
+        ({"ex9.vert": SHADER}, [], "there is no exercise 9"),
+        ({"ex1.vert": b"", "ex2.vert": SHADER}, ["ex2.vert"], "ex1.vert is empty"),
+        ({"ex1.vert": b"\x00\x01\x02"}, [], "binary"),
+        ({"ex1.vert": "caf\u00e9".encode("latin-1")}, [], "not UTF-8"),
+        ({"ex1.vert": b"x" * (LIMIT + 1)}, [], "larger than the limit"),
+        (
+            {"ex1.vert": SHADER, "widget.json": b"{oops"},
+            ["ex1.vert"],
+            "widget.json: the widget values are not",
+        ),
+        ({"ex1.vert": SHADER, "widget.json": b'{"colour": 1}'}, ["ex1.vert"], "unknown key 'colour'"),
+    ],
+)
+def test_broken_files_are_named_and_the_rest_graded(files, graded, words):
+    work = plan(files)
+    assert [f.name for f in work.files] == graded
+    assert any(words in p for p in work.problems), work.problems
+
+
+def test_work_survives_a_round_trip_through_json():
+    work = plan({"ex1.vert": SHADER, "final.vert": SHADER, "widget.json": json.dumps(WIDGET).encode()})
+    assert StudentWork.from_dict(json.loads(json.dumps(work.to_dict()))) == work
+
+
+def test_discover_reads_one_folder_per_student(tmp_path):
+    (tmp_path / "bob").mkdir()
+    (tmp_path / "bob" / "ex1.vert").write_bytes(SHADER)
+    (tmp_path / "ana").mkdir()
+    (tmp_path / "ana" / "shader.vert").write_bytes(SHADER)
+    (tmp_path / ".git").mkdir()
+    (tmp_path / "README.md").write_text("not a student")
+    students = discover_class(tmp_path, Settings())
+    assert [s.student for s in students] == ["ana", "bob"]
+    with pytest.raises(InvalidClass, match="no student folders"):
+        discover_class(tmp_path / "ana", Settings())
+    with pytest.raises(InvalidClass, match="is not a folder"):
+        discover_class(tmp_path / "nobody", Settings())
+
+
+def make_zip(entries: dict[str, bytes], compression: int = zipfile.ZIP_DEFLATED) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    return buffer.getvalue()
+
+
+def test_a_zip_in_the_class_layout_or_inside_one_folder():
+    entries = {
+        "ana/ex1.vert": SHADER,
+        "bob/final.vert": SHADER,
+        "bob/widget.json": json.dumps(WIDGET).encode(),
+    }
+    for data in (make_zip(entries), make_zip({f"class/{k}": v for k, v in entries.items()})):
+        students = read_class_zip(data, Settings())
+        assert [(s.student, [f.name for f in s.files]) for s in students] == [
+            ("ana", ["ex1.vert"]),
+            ("bob", ["final.vert"]),
+        ]
+        assert students[1].widget["key_moves"]["K"] == [-0.1, 0.0, 0.0]
+
+
+def test_a_zip_skips_links_folders_and_metadata():
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr("ana/ex1.vert", SHADER)
+        link = zipfile.ZipInfo("ana/ex2.vert")
+        link.external_attr = (stat.S_IFLNK | 0o777) << 16
+        archive.writestr(link, "/etc/passwd")
+        archive.writestr("__MACOSX/ana/._ex1.vert", b"junk")
+        archive.writestr("ana/.DS_Store", b"junk")
+    (student,) = read_class_zip(buffer.getvalue(), Settings())
+    assert [f.name for f in student.files] == ["ex1.vert"]
+
+
+@pytest.mark.parametrize(
+    ("data", "limits", "words"),
+    [
+        (b"this is no zip", ZipLimits(), "not a zip file"),
+        (make_zip({"../../etc/ex1.vert": SHADER}), ZipLimits(), "unsafe path"),
+        (make_zip({"/abs/ex1.vert": SHADER}), ZipLimits(), "unsafe path"),
+        (make_zip({"ana/..\\..\\ex1.vert": SHADER}), ZipLimits(), "unsafe path"),
+        (make_zip({"C:/ana/ex1.vert": SHADER}), ZipLimits(), "unsafe path"),
+        (make_zip({f"s{i}/ex1.vert": SHADER for i in range(5)}), ZipLimits(max_entries=4), "5 entries"),
+        (make_zip({f"s{i}/ex1.vert": SHADER for i in range(5)}), ZipLimits(max_students=4), "5 students"),
+        (
+            make_zip({"a/ex1.vert": b"x" * 600, "b/ex1.vert": b"x" * 600}),
+            ZipLimits(max_total_bytes=1000),
+            "unpacks",
+        ),
+        (make_zip({"ana/ex1.vert": SHADER}), ZipLimits(max_bytes=10), "the limit is 10 bytes"),
+        (make_zip({"README.txt": b"hello"}), ZipLimits(), "no student folders"),
+    ],
+)
+def test_zips_that_cannot_be_a_class_are_refused(data, limits, words):
+    with pytest.raises(InvalidClass, match=words):
+        read_class_zip(data, Settings(), limits)
+
+
+def test_a_zip_bomb_inflates_no_further_than_the_shader_limit():
+    bomb = make_zip({"ana/ex1.vert": b"\0" * (64 * 1024 * 1024)})  # 64 MB of zeros in ~64 KB
+    assert len(bomb) < 200 * 1024
+    (student,) = read_class_zip(bomb, Settings())
+    assert student.files == () and "larger than the limit" in student.problems[0]
+
+
+def report(scores: dict[int, float], status: str = "graded") -> Report:
+    return Report(
+        score=sum(scores.values()),
+        max_score=10.0 * len(scores),
+        status=status,
+        compile=CompileResult(ok=status != "compile_error", errors=[{"line": 3, "message": "syntax error"}]),
+        exercises=[ExerciseResult(n, f"ex {n}", s, 10.0, []) for n, s in scores.items()],
+    )
+
+
+def test_rows_csv_and_json():
+    ana = plan({"ex1.vert": SHADER, "final.vert": SHADER})
+    bob = plan({"ex2.vert": SHADER, "ex7.vert": SHADER}, "bob")
+    cid = plan({"ex1.vert": b""}, "cid")
+    rows = [
+        student_result(ana, [report({1: 10.0}), report({n: 5.0 for n in range(2, 7)})], EXERCISES),
+        student_result(bob, [report({2: 0.0}, "compile_error")], EXERCISES),
+        student_result(cid, [], EXERCISES),
+    ]
+    assert rows[0].total == 35 and rows[0].status == "graded" and rows[0].message == ""
+    assert rows[1].status == "compile_error"
+    assert "there is no exercise 7" in rows[1].message and "does not compile (line 3" in rows[1].message
+    assert rows[2].status == "invalid" and rows[2].message == "ex1.vert is empty"
+    table = list(csv.DictReader(io.StringIO(results_csv(rows, EXERCISES))))
+    assert list(table[0]) == [
+        "student",
+        "ex1",
+        "ex2",
+        "ex3",
+        "ex4",
+        "ex5",
+        "ex6",
+        "total",
+        "status",
+        "message",
+    ]
+    assert [r["student"] for r in table] == ["ana", "bob", "cid"]
+    assert (table[0]["ex1"], table[0]["ex6"], table[0]["total"]) == ("10", "5", "35")
+    assert (table[1]["ex1"], table[1]["ex2"], table[1]["total"]) == ("", "0", "0")
+    assert table[2]["status"] == "invalid"
+    again = [StudentResult.from_dict(r) for r in json.loads(results_json(rows))]
+    assert again == rows
+
+
+def test_grader_batch_grades_a_class_quietly(tmp_path):
+    folder = tmp_path / "class"
+    for student, files in {
+        "ana": {"ex1.vert": (REFERENCES / "ex1.vert").read_bytes()},
+        "bob": {"ex2.vert": (ROOT / "examples" / "broken" / "ex2.vert").read_bytes()},
+        "cid": {"ex1.vert": (SHADERS / "mistakes" / "compile_error_semicolon.vert").read_bytes()},
+        "dan": {"ex1.vert": b"\x00\x01binary"},
+    }.items():
+        (folder / student).mkdir(parents=True)
+        for name, data in files.items():
+            (folder / student / name).write_bytes(data)
+    out, js = tmp_path / "results.csv", tmp_path / "results.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "grader._cli", "batch", str(folder), "--out", str(out), "--json", str(js)]
+        + ["--jobs", "1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == "" and result.stderr == ""  # no terminal: no progress bar
+    rows = {r["student"]: r for r in csv.DictReader(io.StringIO(out.read_text()))}
+    assert (rows["ana"]["ex1"], rows["ana"]["total"], rows["ana"]["status"]) == ("10", "10", "graded")
+    assert 0 < float(rows["bob"]["ex2"]) < 10
+    assert rows["cid"]["status"] == "compile_error" and "does not compile" in rows["cid"]["message"]
+    assert rows["dan"]["status"] == "invalid" and "binary" in rows["dan"]["message"]
+    reports = {r["student"]: r for r in json.loads(js.read_text())}
+    assert reports["bob"]["files"][0]["report"]["exercises"][0]["mistake"] is not None
+
+
+def test_grader_batch_without_students_is_a_usage_error(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "grader._cli", "batch", str(tmp_path), "--out", str(tmp_path / "r.csv")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+    assert result.returncode == 2 and "no student folders" in result.stderr
+    assert not Path(tmp_path / "r.csv").exists()
+
+
+class _CountingPool:
+    """A fake pool that answers every job with an empty report and counts the jobs."""
+
+    def __init__(self) -> None:
+        from grader import Settings as _Settings
+
+        self.settings = _Settings()
+        self.jobs: list[object] = []
+
+    def submit(self, job):
+        from concurrent.futures import Future
+
+        self.jobs.append(job)
+        future: Future = Future()
+        future.set_result(Report(0.0, 10.0, "graded", CompileResult(ok=True), []))
+        return future
+
+    def result(self, job, future):
+        return future.result()
+
+
+def test_copies_in_a_class_are_graded_once():
+    from grader._batch import grade_class
+
+    shader = b"#version 330 core\nvoid main() {}\n"
+    students = [plan_student(name, {"ex1.vert": shader}, [1, 2, 3, 4, 5, 6], 262144) for name in "abc"]
+    students.append(plan_student("d", {"ex1.vert": shader + b"// mine\n"}, [1, 2, 3, 4, 5, 6], 262144))
+    pool = _CountingPool()
+    results = grade_class(students, pool)
+    assert len(pool.jobs) == 2 and len(results) == 4

@@ -1,0 +1,71 @@
+"""The job store and its runner without a server: what was stored survives a new store on the
+same database, and the runner resumes at the first student without a result."""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Future
+from typing import Any
+
+from grader import Settings
+from grader._batch import StudentResult, plan_student
+from grader._jobs import DONE, QUEUED, BatchRunner, JobStore
+from grader._report import CompileResult, ExerciseResult, Report
+from grader._worker import GradeJob
+
+EXERCISES = [1, 2, 3, 4, 5, 6]
+SHADER = b"#version 330 core\nvoid main() {}\n"
+
+
+class InstantPool:
+    def __init__(self) -> None:
+        self.settings = Settings()
+        self.jobs: list[GradeJob] = []
+
+    def submit(self, job: GradeJob) -> Future[Any]:
+        self.jobs.append(job)
+        future: Future[Any] = Future()
+        future.set_result(
+            Report(
+                score=7.0,
+                max_score=10.0,
+                status="graded",
+                compile=CompileResult(ok=True),
+                exercises=[ExerciseResult(n, "t", 7.0, 10.0, []) for n in job.exercises],
+            )
+        )
+        return future
+
+    def result(self, job: GradeJob, future: Future[Any]) -> Report:
+        return future.result()
+
+
+def test_a_new_store_on_the_same_database_resumes_where_the_last_stopped(tmp_path):
+    url = f"sqlite:///{tmp_path / 'jobs.db'}"
+    students = [plan_student(name, {"ex1.vert": SHADER}, EXERCISES, 1024) for name in ("ana", "bob", "cid")]
+    store = JobStore(url)
+    job_id = store.create(students, EXERCISES, seed=5)
+    earlier = StudentResult("ana", {1: 10.0}, 10.0, 10.0, "graded", "")
+    store.save(job_id, 0, earlier)
+    store.close()
+
+    store = JobStore(url)
+    status = store.status(job_id)
+    assert status is not None and (status.state, status.total, status.done, status.seed) == (QUEUED, 3, 1, 5)
+    assert store.unfinished() == [job_id]
+    assert [(p, w.student) for p, w in store.pending(job_id)] == [(1, "bob"), (2, "cid")]
+    pool = InstantPool()
+    runner = BatchRunner(store, pool, EXERCISES, in_flight=1)
+    runner.start()
+    deadline = time.monotonic() + 10
+    while (status := store.status(job_id)) is not None and status.state != DONE:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner.stop()
+    assert [j.source.name for j in pool.jobs] == ["ex1.vert", "ex1.vert"] and pool.jobs[0].seed == 5
+    results = store.results(job_id)
+    assert [r.student for r in results] == ["ana", "bob", "cid"]
+    assert results[0] == earlier and results[1].scores[1] == 7.0
+    assert status is not None and status.finished_at is not None and store.unfinished() == []
+    assert store.status("nope") is None
+    store.close()
