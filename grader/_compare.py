@@ -60,6 +60,15 @@ class SampleCompare:
     left_out: int  # selected samples too unstable to judge
 
 
+def full_tolerance(lighting: Lighting) -> np.ndarray:
+    """Every vertex's tolerance, kept with the lighting it comes from."""
+    found = lighting.selections.get("*")
+    if found is None:
+        found = (np.arange(len(lighting.sensitivity)), color_tolerance(lighting).astype(np.float32), 0)
+        lighting.selections["*"] = found
+    return found[1]
+
+
 def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, int]:
     """The vertices a check judges (selected and stable), their tolerance, and how many
     selected vertices were left out as unstable."""

@@ -22,11 +22,11 @@ from ._compare import (
     ImageCompare,
     SampleCompare,
     color_errors,
-    color_tolerance,
     colors_agree,
     compare_images,
     compare_positions,
     difference_image,
+    full_tolerance,
     partial_credit,
     selection,
 )
@@ -57,9 +57,12 @@ from ._widget import Widget
 # Stands for "any floor/wall material" in the canonical state of Patricio's draw.
 _ANY_MATERIAL = Material("any", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
 OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized"
-# A named mistake must match the student's outputs on this fraction of the failing samples.
+# A named mistake must match the student's outputs on this fraction of the failing samples,
+# over the draws with the most of them.
 MISTAKE_AGREEMENT = 0.9
-_CACHE_ENTRIES = 400
+MISTAKE_EVIDENCE_DRAWS = 6
+# Reference and known-mistake outputs kept (a capture of Patricio is ~250 KB).
+_CACHE_ENTRIES = 2500
 # A student's draw this much slower than the reference's (and at least SLOW_CAPTURE_S) is a loop.
 SLOW_FACTOR = 30.0
 SLOW_CAPTURE_S = 0.02
@@ -550,23 +553,40 @@ class Grader:
         return self.gl.render(program, draws, self.scene.clear_color)
 
     def _name_mistake(self, exercise: Exercise, run: _Run, deadline: float) -> MistakeMatch | None:
-        """The known mistake whose outputs the student's match best on the failing samples."""
+        """The known mistake whose outputs the student's match best on the failing samples.
+
+        The evidence is the draws with the most failing samples (MISTAKE_EVIDENCE_DRAWS of
+        them), and a candidate that disagrees on the first is dropped before the others are
+        drawn: most candidates cost one draw."""
+        merged: dict[tuple[HostState, str, str], tuple[HostState, set[int]]] = {}
+        for state, obj, quantity, index in run.failed_samples:
+            key = (_canonical(state, obj), obj, quantity)
+            merged.setdefault(key, (state, set()))[1].update(index.tolist())
+        evidence = sorted(
+            (
+                (state, obj, quantity, np.array(sorted(index)))
+                for (_, obj, quantity), (state, index) in merged.items()
+            ),
+            key=lambda e: -len(e[3]),
+        )[:MISTAKE_EVIDENCE_DRAWS]
         best: MistakeMatch | None = None
         for mistake in self.mistakes:
             source = mistake.source_for(exercise)
             if source is None or time.perf_counter() > deadline:
                 continue
             agree = total = 0
-            for state, obj, quantity, index in run.failed_samples:
+            for state, obj, quantity, index in evidence:
                 student = self._student_capture(run, state, obj, deadline)
                 theirs = self.known_outputs(source, state, obj)
                 if quantity == "position":
                     ok = compare_positions(student[1][index], theirs[1][index]).ok
                 else:
-                    tolerance = color_tolerance(self.lighting(state, obj))[index]
+                    tolerance = full_tolerance(self.lighting(state, obj))[index]
                     ok = colors_agree(student[0][index], theirs[0][index], tolerance)
                 agree += int(np.count_nonzero(ok))
                 total += len(ok)
+                if agree < MISTAKE_AGREEMENT * total:
+                    break
             fraction = round(agree / total, 4) if total else 0.0
             if fraction < MISTAKE_AGREEMENT:
                 continue
