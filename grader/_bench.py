@@ -26,7 +26,7 @@ from typing import Any
 from ._grade import Grader
 from ._host import find_light_uniforms, make_draw
 from ._report import Report
-from ._scene import OBJECTS
+from ._scene import DRAWN
 from ._settings import PROJECT_ROOT, Settings
 from ._source import Source
 from ._widget import Widget, parse_widget
@@ -133,7 +133,7 @@ def floor_seconds(grader: Grader, cases: list[Case]) -> float:
     for case in cases:
         program = grader.gl.compile(_fresh(case.source).text)
         lights = find_light_uniforms(program.interface, grader.scene)
-        draws = [make_draw(program.interface, grader.scene, state, obj, lights) for obj in OBJECTS]
+        draws = [make_draw(program.interface, grader.scene, state, obj, lights) for obj in DRAWN]
         grader.gl.capture(program, draws[0])
         grader.gl.render(program, draws, grader.scene.clear_color)
         grader.gl.forget(program)

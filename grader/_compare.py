@@ -91,6 +91,10 @@ def _color_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def color_errors(student: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Per vertex, the largest channel difference as seen on screen; inf where NaN."""
+    difference = np.abs(student - reference)
+    if difference.size and float(difference.max()) <= BASE_TOLERANCE / 2:
+        # The usual case for a correct shader, decided by one reduction (NaN fails it).
+        return np.zeros(len(difference), dtype=np.float32)
     return np.nan_to_num(_color_error(student, reference), nan=np.inf)
 
 
@@ -111,7 +115,12 @@ def compare_colors(
 
 
 def compare_positions(student: np.ndarray, reference: np.ndarray) -> SampleCompare:
-    error = np.abs(student - reference).max(axis=1)
+    difference = np.abs(student - reference)
+    largest = float(difference.max()) if difference.size else 0.0
+    if largest <= POSITION_TOLERANCE:  # the usual case, decided by one reduction (NaN fails it)
+        zeros = np.zeros(len(difference), dtype=np.float32)
+        return SampleCompare(np.ones(len(difference), dtype=bool), zeros, np.arange(len(difference)), 0)
+    error = difference.max(axis=1)
     ok = error <= POSITION_TOLERANCE * (1.0 + np.abs(reference[:, 3]))
     if not ok.all():
         error = np.nan_to_num(error, nan=np.inf)
@@ -141,9 +150,9 @@ def _outside_neighbourhood(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     PIXEL_THRESHOLD, in some channel."""
     low, high = _neighbourhood_range(b)
     a16 = a.astype(np.int16)
-    below = a16 < low.astype(np.int16) - PIXEL_THRESHOLD
-    above = a16 > high.astype(np.int16) + PIXEL_THRESHOLD
-    return (below | above).any(axis=2)
+    outside = (a16 < low.astype(np.int16) - PIXEL_THRESHOLD) | (a16 > high.astype(np.int16) + PIXEL_THRESHOLD)
+    # Or-ing the channels is much faster than any() along a last axis of 3.
+    return outside[..., 0] | outside[..., 1] | outside[..., 2]
 
 
 @dataclass(frozen=True)
@@ -168,6 +177,8 @@ def compare_images(student: np.ndarray, reference: np.ndarray, method: str = "to
     exact: a pixel fails if any channel differs by more than PIXEL_THRESHOLD.
     mean: one course grader's score, 1 - clip(10 * mean |difference| / 255); the mask shows the
     pixels past PIXEL_THRESHOLD."""
+    if np.array_equal(student, reference):  # a correct shader renders the reference's pixels
+        return ImageCompare(0.0, np.zeros(student.shape[:2], dtype=bool))
     if method == "tolerant":
         mask = _outside_neighbourhood(student, reference) | _outside_neighbourhood(reference, student)
         return ImageCompare(float(mask.mean()), mask)

@@ -201,6 +201,7 @@ class GLContext:
         self._geometry = Geometry(self._ctx)
         self._programs: dict[str, Program] = {}
         self._vaos: dict[tuple[str, tuple[int, ...]], moderngl.VertexArray] = {}
+        self._feedback: moderngl.Buffer | None = None  # reused by every capture
         self._vao_generation = self._geometry.generation
         self._fbo.use()
         info = self._ctx.info
@@ -267,15 +268,16 @@ class GLContext:
     def capture(self, program: Program, draw: Draw) -> tuple[np.ndarray, np.ndarray]:
         """What the vertex shader writes for every vertex: fcolor (n, 3) and gl_Position (n, 4)."""
         program.set_uniforms(draw.uniforms)
-        out = self._ctx.buffer(reserve=draw.vertex_count * _FLOATS_PER_VERTEX * 4)
-        try:
-            self._fbo.use()
-            vao = self._vertex_array(program, draw)
-            vao.transform(out, mode=moderngl.POINTS, vertices=draw.vertex_count)
-            self._check("transform feedback")
-            data = np.frombuffer(out.read(), dtype=np.float32).reshape(-1, _FLOATS_PER_VERTEX)
-        finally:
-            out.release()
+        size = draw.vertex_count * _FLOATS_PER_VERTEX * 4
+        if self._feedback is None or self._feedback.size < size:
+            if self._feedback is not None:
+                self._feedback.release()
+            self._feedback = self._ctx.buffer(reserve=size)
+        self._fbo.use()
+        vao = self._vertex_array(program, draw)
+        vao.transform(self._feedback, mode=moderngl.POINTS, vertices=draw.vertex_count)
+        self._check("transform feedback")
+        data = np.frombuffer(self._feedback.read(size), dtype=np.float32).reshape(-1, _FLOATS_PER_VERTEX)
         return data[:, :3], data[:, 3:]
 
     @_current
@@ -312,6 +314,8 @@ class GLContext:
             self._geometry.release()
             for resource in (self._fbo, self._color, self._depth, *(self._msaa or ())):
                 resource.release()
+            if self._feedback is not None:
+                self._feedback.release()
         self._ctx.release()
 
     def __enter__(self) -> GLContext:

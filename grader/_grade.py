@@ -49,7 +49,7 @@ from ._report import (
     MistakeMatch,
     Report,
 )
-from ._scene import OBJECTS, HostState, Scene
+from ._scene import DRAWN, OBJECTS, HostState, Scene
 from ._settings import Settings
 from ._source import Source, explain_build_error, interface_findings
 from ._widget import Widget
@@ -116,8 +116,8 @@ class _Submission:
 
     keep_images: bool
 
-    outputs: dict[Hashable, tuple[np.ndarray, np.ndarray, int]] = field(default_factory=dict)
-    """(fcolor, gl_Position, how many vertices have a NaN or Inf) per canonical state."""
+    outputs: dict[Hashable, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """(fcolor, gl_Position, which vertices are free of NaN and Inf) per draw."""
     differences: dict[Hashable, _Differences] = field(default_factory=dict)
     fastest_figure_s: float = float("inf")
     """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
@@ -204,16 +204,18 @@ class Grader:
     def known_outputs(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
         """fcolor and gl_Position of a reference or known-mistake shader, computed once."""
         program, lights = self._pinned_program(source)
-        key = (program.key, _canonical(state, obj), obj)
+        drawn, rows = self.scene.part(obj)
+        key = (program.key, _canonical(state, drawn), drawn)
 
         def capture() -> tuple[np.ndarray, np.ndarray]:
             started = time.perf_counter()
-            out = self.gl.capture(program, make_draw(program.interface, self.scene, state, obj, lights))
-            if obj == "figure":
+            out = self.gl.capture(program, make_draw(program.interface, self.scene, state, drawn, lights))
+            if drawn == "figure":
                 self._fastest_reference_s = min(self._fastest_reference_s, time.perf_counter() - started)
             return out
 
-        return self._reference.get_or_make(key, capture)
+        colors, positions = self._reference.get_or_make(key, capture)
+        return colors[rows], positions[rows]
 
     def warm(self) -> None:
         """Computes the reference side of every exercise (captures, oracle, images) before the
@@ -381,23 +383,28 @@ class Grader:
     def _student_capture(
         self, run: _Run, state: HostState, obj: str, deadline: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        key = (_canonical(state, obj), obj, run.space if run.lights.position else "")
+        """The student's fcolor and gl_Position for `obj`, from the draw it is part of."""
+        drawn, rows = self.scene.part(obj)
+        key = (_canonical(state, drawn), drawn, run.space if run.lights.position else "")
         found = run.submission.outputs.get(key)
         if found is None:
             if time.perf_counter() > deadline:
                 raise GradingTimeout
-            draw = make_draw(run.program.interface, self.scene, state, obj, run.lights, run.space)
+            draw = make_draw(run.program.interface, self.scene, state, drawn, run.lights, run.space)
             started = time.perf_counter()
             colors, positions = self.gl.capture(run.program, draw)
-            if obj == "figure":
+            if drawn == "figure":
                 elapsed = time.perf_counter() - started
                 run.submission.fastest_figure_s = min(run.submission.fastest_figure_s, elapsed)
-            finite = np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)
-            found = (colors, positions, int(finite.size - np.count_nonzero(finite)))
+            if np.isfinite(colors).all() and np.isfinite(positions).all():  # one reduction each
+                finite = np.ones(len(colors), dtype=bool)
+            else:
+                finite = np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)
+            found = (colors, positions, finite)
             run.submission.outputs[key] = found
-        if found[2]:
+        if not found[2][rows].all():
             run.non_finite[(obj, state.label)] = state
-        return found[0], found[1]
+        return found[0][rows], found[1][rows]
 
     def _evaluate(
         self, exercise: Exercise, states: list[HostState], run: _Run, widget: Widget, deadline: float
@@ -549,7 +556,7 @@ class Grader:
     def _render(
         self, program: Program, state: HostState, lights: LightUniforms, space: LightSpace
     ) -> np.ndarray:
-        draws = [make_draw(program.interface, self.scene, state, obj, lights, space) for obj in OBJECTS]
+        draws = [make_draw(program.interface, self.scene, state, obj, lights, space) for obj in DRAWN]
         return self.gl.render(program, draws, self.scene.clear_color)
 
     def _name_mistake(self, exercise: Exercise, run: _Run, deadline: float) -> MistakeMatch | None:
@@ -632,8 +639,7 @@ class Grader:
         causes: dict[str, int] = {}
         most, example = 0, ""
         for (obj, label), state in sorted(run.non_finite.items(), key=lambda kv: kv[0]):
-            key = (_canonical(state, obj), obj, run.space if run.lights.position else "")
-            colors, positions, _ = run.submission.outputs[key]
+            colors, positions = self._student_capture(run, state, obj, float("inf"))
             bad = np.flatnonzero(~(np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)))
             if obj == "figure":
                 index = self.scene.figure.material_index[bad]

@@ -19,6 +19,8 @@ from ._model import Material, Model, read_obj
 
 Vec3 = tuple[float, float, float]
 OBJECTS = ("figure", "floor", "wall")
+# What is drawn: the floor and the wall share their TG and material, so they are one draw.
+DRAWN = ("figure", "room")
 
 
 def material_from(table: dict[str, Any], name: str) -> Material:
@@ -120,6 +122,17 @@ class Scene:
         tg = glm.scale(glm.mat4(1.0), glm.vec3(scale))
         return glm.translate(tg, -glm.vec3(*centre))
 
+    def part(self, obj: str) -> tuple[str, slice]:
+        """The draw an object is part of, and its rows in that draw's outputs."""
+        if obj == "figure":
+            return "figure", slice(None)
+        floor = len(self.floor_positions)
+        if obj == "floor":
+            return "room", slice(0, floor)
+        if obj == "wall":
+            return "room", slice(floor, floor + len(self.wall_positions))
+        return obj, slice(None)
+
     def attributes(self, state: HostState, obj: str) -> dict[str, np.ndarray]:
         """`state.attributes(self, obj)`, made once per distinct material setting: the same
         read-only arrays come back, so the GL side uploads each once."""
@@ -198,6 +211,9 @@ class HostState:
                 arrays["matspec"] = np.zeros_like(arrays["matspec"])
             arrays["vertex"] = model.positions
             arrays["normal"] = model.normals
+        elif obj == "room":
+            parts = [self.attributes(scene, "floor"), self.attributes(scene, "wall")]
+            arrays = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
         else:
             positions = scene.floor_positions if obj == "floor" else scene.wall_positions
             normal = scene.floor_normal if obj == "floor" else scene.wall_normal
