@@ -195,20 +195,22 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axis = plt.subplots(figsize=(8, 5), dpi=110)
-    for row in rows:
-        axis.scatter(row["ms"], row["mean_score_error"], s=30)
-        axis.annotate(
-            row["label"],
-            (row["ms"], row["mean_score_error"]),
-            fontsize=7,
-            xytext=(4, 3),
-            textcoords="offset points",
+    figure, axis = plt.subplots(figsize=(10, 5), dpi=110)
+    markers = "osD^vP*Xhp<>"
+    for i, row in enumerate(rows):
+        axis.scatter(
+            row["ms"],
+            row["mean_score_error"],
+            s=45,
+            marker=markers[i % len(markers)],
+            label=f"{row['label']} ({row['ms']:.0f} ms, {row['mean_score_error']:.3f})",
         )
+    axis.set_yscale("symlog", linthresh=1e-3)
     axis.set_xlabel("grading time per submission (ms, warm worker, new source)")
-    axis.set_ylabel("mean |score - ground truth| per exercise (points of 10)")
+    axis.set_ylabel("mean |score - ground truth| per exercise\n(points of 10, symlog)")
     axis.set_title("Run time against error")
     axis.grid(alpha=0.3)
+    axis.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     figure.tight_layout()
     figure.savefig(path)
     plt.close(figure)

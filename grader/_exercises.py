@@ -19,6 +19,7 @@ import numpy as np
 
 from ._errors import SceneError, UnknownExercise
 from ._model import Material
+from ._report import CheckResult, ExerciseResult
 from ._scene import HostState, Scene, Vec3
 
 CHECK_KINDS = ("capture", "image", "floor_wall_material", "keys", "light_uniforms")
@@ -51,6 +52,11 @@ class Exercise:
     @property
     def max_score(self) -> float:
         return sum(c.points for c in self.checks)
+
+    def ungraded(self, message: str, status: str) -> ExerciseResult:
+        """The result of an exercise that could not be graded: every check at 0, saying why."""
+        checks = [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in self.checks]
+        return ExerciseResult(self.number, self.title, 0.0, self.max_score, checks, status=status)
 
     @cached_property
     def reference_source(self) -> str:

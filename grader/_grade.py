@@ -280,7 +280,8 @@ class Grader:
                 status=STATUS_COMPILE_ERROR,
                 compile=compile_result,
                 exercises=[
-                    _not_graded(e, "The shader does not compile; nothing was graded.") for e in chosen
+                    e.ungraded("The shader does not compile; nothing was graded.", STATUS_COMPILE_ERROR)
+                    for e in chosen
                 ],
                 seed=seed,
                 driver=driver,
@@ -311,7 +312,7 @@ class Grader:
                 "per vertex: look for a loop that never ends or runs very many times."
             )
             done = {r.exercise for r in results}
-            results.extend(_not_graded(e, message, STATUS_TIMEOUT) for e in chosen if e.number not in done)
+            results.extend(e.ungraded(message, STATUS_TIMEOUT) for e in chosen if e.number not in done)
             findings.append(Finding("timeout", message))
         finally:
             if program.source not in self._pinned:
@@ -682,8 +683,3 @@ def _judged_mistake(result: ExerciseResult) -> MistakeMatch | None:
 
 def _fmt(values: np.ndarray) -> str:
     return "(" + ", ".join("nan" if not np.isfinite(v) else f"{v:.3f}" for v in values) + ")"
-
-
-def _not_graded(exercise: Exercise, message: str, status: str = STATUS_COMPILE_ERROR) -> ExerciseResult:
-    checks = [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in exercise.checks]
-    return ExerciseResult(exercise.number, exercise.title, 0.0, exercise.max_score, checks, status=status)

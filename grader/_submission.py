@@ -28,7 +28,6 @@ from ._report import (
     STATUS_COMPILE_ERROR,
     STATUS_ERROR,
     STATUS_GRADED,
-    CheckResult,
     CompileResult,
     ExerciseResult,
     Report,
@@ -288,17 +287,7 @@ def grade_submission(
 
 def _zero_results(settings: Settings, exercises: tuple[int, ...], message: str) -> list[ExerciseResult]:
     chosen = select(load_exercises(settings.scenes_dir, settings.reference_dir), list(exercises) or None)
-    return [
-        ExerciseResult(
-            e.number,
-            e.title,
-            0.0,
-            e.max_score,
-            [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in e.checks],
-            status=STATUS_COMPILE_ERROR,
-        )
-        for e in chosen
-    ]
+    return [e.ungraded(message, STATUS_COMPILE_ERROR) for e in chosen]
 
 
 def _merge_images(graded: list[GradedShader]) -> dict[str, np.ndarray]:

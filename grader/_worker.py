@@ -14,7 +14,7 @@ from typing import Any
 from pebble import ProcessExpired, ProcessPool
 
 from ._exercises import load_exercises, select
-from ._report import STATUS_ERROR, STATUS_TIMEOUT, CheckResult, CompileResult, ExerciseResult, Finding, Report
+from ._report import STATUS_ERROR, STATUS_TIMEOUT, CompileResult, Finding, Report
 from ._settings import Settings
 from ._source import Source
 from ._widget import parse_widget
@@ -77,17 +77,7 @@ def failure_report(settings: Settings, job: GradeJob, status: str, message: str)
     exercises = select(
         load_exercises(settings.scenes_dir, settings.reference_dir), list(job.exercises) or None
     )
-    results = [
-        ExerciseResult(
-            e.number,
-            e.title,
-            0.0,
-            e.max_score,
-            [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in e.checks],
-            status=status,
-        )
-        for e in exercises
-    ]
+    results = [e.ungraded(message, status) for e in exercises]
     return Report(
         score=0.0,
         max_score=sum(e.max_score for e in exercises),
