@@ -53,4 +53,5 @@ class GLError(GraderError):
 
 
 class GradingTimeout(Exception):
-    """Raised inside the grading loop when the submission's deadline has passed."""
+    """Raised inside the grading loop when the submission's deadline has passed, or a draw
+    took far too long; its message, if any, is what the student is told."""

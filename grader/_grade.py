@@ -304,10 +304,10 @@ class Grader:
                 results.append(result)
                 findings.extend(self._non_finite_findings(exercise, run))
                 pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
-        except GradingTimeout:
+        except GradingTimeout as stop:
             status = STATUS_TIMEOUT
             limit = self.settings.time_limit_s
-            message = (
+            message = str(stop) or (
                 f"Grading stopped at the time limit ({limit:g} s). The shader is far too slow "
                 "per vertex: look for a loop that never ends or runs very many times."
             )
@@ -394,9 +394,17 @@ class Grader:
             draw = make_draw(run.program.interface, self.scene, state, drawn, run.lights, run.space)
             started = time.perf_counter()
             colors, positions = self.gl.capture(run.program, draw)
+            elapsed = time.perf_counter() - started
             if drawn == "figure":
-                elapsed = time.perf_counter() - started
                 run.submission.fastest_figure_s = min(run.submission.fastest_figure_s, elapsed)
+            if elapsed > self.settings.slow_draw_s:
+                # A draw the reference makes in a millisecond: a loop the driver cut short (or
+                # one that ends too late). The rest would only take the worker longer.
+                raise GradingTimeout(
+                    f"Grading stopped: one draw of the scene took {elapsed:.1f} s, where the "
+                    f"reference takes {1000 * self._fastest_reference_s:.1f} ms. Look for a loop "
+                    "that never ends or runs very many times."
+                )
             if np.isfinite(colors).all() and np.isfinite(positions).all():  # one reduction each
                 finite = np.ones(len(colors), dtype=bool)
             else:

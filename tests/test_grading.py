@@ -45,12 +45,19 @@ def test_hard_coded_constant_colour_fails(grader):
 
 
 def test_endless_loop_stops_at_the_time_limit():
-    with Grader(Settings(time_limit_s=1.0)) as g:
+    with Grader(Settings(time_limit_s=1.0, slow_draw_s=100.0)) as g:
         report = grade_file(g, SHADERS / "mistakes" / "endless_loop_accumulate.vert", [1, 2])
     assert report.status == "timeout" and report.score == 0
     assert report.timing["total"] < 6
     assert all(e.status == "timeout" for e in report.exercises)
     assert any("time limit" in f.message for f in report.findings)
+
+
+def test_a_draw_far_too_slow_stops_grading_at_once(grader):
+    report = grade_file(grader, SHADERS / "mistakes" / "endless_loop_accumulate.vert", [1, 2])
+    assert report.status == "timeout" and report.score == 0
+    assert report.timing["total"] < 4  # one capped draw (~1.5 s), not the 6 s limit
+    assert any("one draw of the scene took" in f.message for f in report.findings)
 
 
 def test_light_space_is_detected_and_can_be_stated(grader):

@@ -387,7 +387,7 @@ HANG = reference(1).replace(
 @pytest.fixture(scope="module")
 def real(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     settings = ServiceSettings(
-        grading=Settings(time_limit_s=2.0),
+        grading=Settings(time_limit_s=2.0, slow_draw_s=100.0),
         data_dir=tmp_path_factory.mktemp("service"),
         workers=1,
         kill_grace_s=0.3,
