@@ -37,6 +37,7 @@ from ._settings import Settings
 from ._source import Source, decode_source
 from ._submission import GradedShader, Submission, SubmissionReport, find_submission, grade_submission
 from ._widget import Widget, load_widget_text, parse_widget
+from ._worker import GradeJob, WorkerPool
 
 __all__ = [
     "CheckResult",
@@ -44,6 +45,7 @@ __all__ = [
     "ExerciseResult",
     "Finding",
     "GLError",
+    "GradeJob",
     "GradedShader",
     "Grader",
     "GraderError",
@@ -65,6 +67,7 @@ __all__ = [
     "UnknownExercise",
     "UsageError",
     "Widget",
+    "WorkerPool",
     "ZipLimits",
     "build_gradescope_bundle",
     "create_app",

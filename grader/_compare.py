@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._oracle import Lighting
+from ._settings import IMAGE_COMPARES
 
 # One 8-bit step is 1/255; correct rewrites differ from the reference by ~2e-5 on llvmpipe.
 BASE_TOLERANCE = 1.5 / 255
@@ -163,9 +164,6 @@ class ImageCompare:
     @property
     def ok_fraction(self) -> float:
         return 1.0 - self.mismatch_fraction
-
-
-IMAGE_COMPARES = ("tolerant", "exact", "mean")
 
 
 def compare_images(student: np.ndarray, reference: np.ndarray, method: str = "tolerant") -> ImageCompare:

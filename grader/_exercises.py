@@ -2,7 +2,8 @@
 variants it is graded under, and its checks with their points and messages.
 
 Variants the student cannot predict are drawn from ranges in the file with a generator seeded by
-(course seed, exercise, variant name), so the same seed always gives the same host states.
+the course's seed and the variant's content, so the same seed always gives the same host states
+(and exercises with the same variant, as 2 and 3 have, share their draws).
 """
 
 from __future__ import annotations

@@ -74,12 +74,11 @@ class Interface:
 
 
 class Program:
-    """A linked student or reference program, with the vertex arrays made for it."""
+    """A linked student or reference program and what it reads."""
 
-    def __init__(self, ctx: moderngl.Context, source: str, program: moderngl.Program) -> None:
+    def __init__(self, source: str, program: moderngl.Program) -> None:
         self.source = source
         self.key = hashlib.blake2b(source.encode("utf-8"), digest_size=12).hexdigest()
-        self._ctx = ctx
         self._program = program
         attributes: dict[str, int] = {}
         attribute_types: dict[str, str] = {}
@@ -228,8 +227,12 @@ class GLContext:
             text = str(exc)
             stage = "link" if "Linker" in text else "compile"
             raise ShaderBuildError(stage, _strip_moderngl_banner(text)) from None
-        self._check("linking the program")
-        program = Program(self._ctx, source, raw)
+        try:
+            self._check("linking the program")
+        except GLError:
+            raw.release()
+            raise
+        program = Program(source, raw)
         self._programs[source] = program
         return program
 
@@ -243,12 +246,14 @@ class GLContext:
 
     def _vertex_array(self, program: Program, draw: Draw) -> moderngl.VertexArray:
         """A vertex array binding only the attributes the program has active (binding an
-        inactive one raises KeyError), kept for the next draw of the same arrays."""
+        inactive one raises KeyError), kept for the next draw of the same arrays. The layout is
+        the data's, as the C++ program uploads it (a `vec4 vertex` reads w = 1); an attribute
+        declared with an integer type is left unbound."""
         self._geometry.make_room(len(draw.attributes))
         buffers = [
-            (self._geometry.buffer(draw.attributes[name]), f"{dim}f", name)
-            for name, dim in program.interface.attributes.items()
-            if name in draw.attributes
+            (self._geometry.buffer(draw.attributes[name]), f"{draw.attributes[name].shape[1]}f", name)
+            for name in program.interface.attributes
+            if name in draw.attributes and program.interface.attribute_types.get(name) == "f"
         ]
         if self._vao_generation != self._geometry.generation or len(self._vaos) > 4096:
             self._drop_vertex_arrays()

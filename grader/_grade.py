@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ._compare import (
+    IMAGE_PASS_FRACTION,
     ImageCompare,
     SampleCompare,
     color_errors,
@@ -61,7 +62,9 @@ OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a ve
 # over the draws with the most of them.
 MISTAKE_AGREEMENT = 0.9
 MISTAKE_EVIDENCE_DRAWS = 6
-# Reference and known-mistake outputs kept (a capture of Patricio is ~250 KB).
+# Entries of each cache a Grader keeps (reference and known-mistake outputs, lighting, states,
+# reports). Captures of Patricio are ~250 KB each, so the output cache can reach ~600 MB, within
+# a worker's default address-space limit of 4 GB.
 _CACHE_ENTRIES = 2500
 # A student's draw this much slower than the reference's (and at least SLOW_CAPTURE_S) is a loop.
 SLOW_FACTOR = 30.0
@@ -194,7 +197,14 @@ class Grader:
         )
         return self._states.get_or_make(
             key,
-            lambda: variant_states(exercise, self.scene, seed, widget.floor_wall_material, widget.key_moves),
+            lambda: variant_states(
+                exercise,
+                self.scene,
+                seed,
+                widget.floor_wall_material,
+                widget.key_moves,
+                self.settings.variant_scale,
+            ),
         )
 
     def lighting(self, state: HostState, obj: str) -> Lighting:
@@ -288,15 +298,15 @@ class Grader:
                 timing=timing,
             )
         timing["compile"] = time.perf_counter() - started
-        lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
-        findings = interface_findings(
-            program.interface, self.scene.names, self._set_uniforms(program, lights)
-        )
         results: list[ExerciseResult] = []
+        findings: list[Finding] = []
         status = STATUS_GRADED
         pictures: dict[str, np.ndarray] = {}
         submission = _Submission(keep_images=images)
-        try:
+        try:  # from here on the student's program is released whatever happens
+            lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
+            set_uniforms = self._set_uniforms(program, lights)
+            findings.extend(interface_findings(program.interface, self.scene.names, set_uniforms))
             for exercise in chosen:
                 result, run = self._grade_exercise(
                     exercise, program, lights, widget, seed, submission, deadline
@@ -332,9 +342,16 @@ class Grader:
         )
 
     def _set_uniforms(self, program: Program, lights: LightUniforms) -> set[str]:
-        names = {"proj", "view", "TG", *self.scene.names.normal_matrix}
-        names.update(n for n in (lights.position, lights.color, lights.ambient) if n)
-        return {n for n in names if n in program.interface.uniforms}
+        """The shader's uniforms the program sets: by name, and declared with the right type."""
+        wanted = {"proj": (16,), "view": (16,), "TG": (16,)}
+        wanted.update((n, (9, 16)) for n in self.scene.names.normal_matrix)
+        wanted.update((n, (3, 4)) for n in (lights.position, lights.color, lights.ambient) if n)
+        interface = program.interface
+        return {
+            n
+            for n, sizes in wanted.items()
+            if interface.uniforms.get(n) in sizes and interface.uniform_arrays.get(n, 1) == 1
+        }
 
     def _grade_exercise(
         self,
@@ -400,10 +417,14 @@ class Grader:
             if elapsed > self.settings.slow_draw_s:
                 # A draw the reference makes in a millisecond: a loop the driver cut short (or
                 # one that ends too late). The rest would only take the worker longer.
+                reference = (
+                    f"the reference takes {1000 * self._fastest_reference_s:.1f} ms"
+                    if self._fastest_reference_s < float("inf")
+                    else "the reference takes about a millisecond"
+                )
                 raise GradingTimeout(
-                    f"Grading stopped: one draw of the scene took {elapsed:.1f} s, where the "
-                    f"reference takes {1000 * self._fastest_reference_s:.1f} ms. Look for a loop "
-                    "that never ends or runs very many times."
+                    f"Grading stopped: one draw of the scene took {elapsed:.1f} s, where {reference}. "
+                    "Look for a loop that never ends or runs very many times."
                 )
             if np.isfinite(colors).all() and np.isfinite(positions).all():  # one reduction each
                 finite = np.ones(len(colors), dtype=bool)
@@ -549,7 +570,7 @@ class Grader:
                 reference=reference,
                 difference=difference_image(student, reference, compared.mask),
             )
-        score = partial_credit(check.points, compared.ok_fraction, 0.995)
+        score = partial_credit(check.points, compared.ok_fraction, IMAGE_PASS_FRACTION)
         passed = score >= check.points
         message = "" if passed else f"{check.message} {compared.mismatch_fraction:.1%} of the pixels differ."
         return CheckResult(
@@ -587,8 +608,10 @@ class Grader:
         )[:MISTAKE_EVIDENCE_DRAWS]
         best: MistakeMatch | None = None
         for mistake in self.mistakes:
+            if time.perf_counter() > deadline:
+                break
             source = mistake.source_for(exercise)
-            if source is None or time.perf_counter() > deadline:
+            if source is None:
                 continue
             agree = total = 0
             for state, obj, quantity, index in evidence:
@@ -658,7 +681,7 @@ class Grader:
             else:
                 places.add(f"the {obj}")
             nan = np.flatnonzero(np.isnan(colors).any(axis=1) | np.isnan(positions).any(axis=1))
-            for cause in undefined_causes(self.lighting(state, obj), nan):
+            for cause in undefined_causes(self.lighting(state, obj), nan)[:1]:
                 causes[cause] = causes.get(cause, 0) + len(nan)
             if len(bad) > len(nan):
                 causes[OVERFLOW] = causes.get(OVERFLOW, 0) + len(bad) - len(nan)

@@ -33,13 +33,17 @@ def find_light_uniforms(
 
     def pick(role: str, names: tuple[str, ...]) -> str | None:
         candidates = ([given[role]] if role in given else []) + list(names)
+
+        def usable(name: str) -> bool:
+            return interface.uniforms.get(name) in (3, 4) and interface.uniform_arrays.get(name, 1) == 1
+
         for name in candidates:
-            if interface.uniforms.get(name) in (3, 4):
+            if usable(name):
                 return name
         lowered = {n.lower(): n for n in interface.uniforms}
         for name in candidates:
             found = lowered.get(name.lower())
-            if found is not None and interface.uniforms[found] in (3, 4):
+            if found is not None and usable(found):
                 return found
         return None
 
@@ -66,8 +70,13 @@ def make_draw(
     active = interface.uniforms
 
     def put(name: str | None, value: object) -> None:
-        if name is not None and name in active:
-            uniforms[name] = np.frombuffer(value.to_bytes(), dtype=np.float32)  # type: ignore[attr-defined]
+        # Only a uniform declared as the program declares it (a mat4 TG, a vec3 posFocus) is
+        # set; one of another type or an array stays unset and is reported as such.
+        if name is None or name not in active or interface.uniform_arrays.get(name, 1) != 1:
+            return
+        data = np.frombuffer(value.to_bytes(), dtype=np.float32)  # type: ignore[attr-defined]
+        if data.size == active[name]:
+            uniforms[name] = data
 
     put("proj", scene.proj())
     put("view", view)

@@ -7,6 +7,7 @@ as it is graded: a service stopped or killed mid-job resumes at the first studen
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import uuid
@@ -262,8 +263,19 @@ class BatchRunner:
             return
         self.store.set_state(job_id, RUNNING)
         queue = self.store.pending(job_id)
-        running: dict[Future[Any], tuple[int, int, GradeJob]] = {}
+        # Copies happen in a class: a shader byte-identical to one already graded or being graded
+        # (same widget values and seed) takes that report.
+        running: dict[Future[Any], tuple[GradeJob, list[tuple[int, int]]]] = {}
+        by_content: dict[tuple[Any, ...], Future[Any]] = {}
+        graded: dict[tuple[Any, ...], Report] = {}
         students: dict[int, tuple[StudentWork, list[Report | None]]] = {}
+
+        def deliver(position: int, index: int, report: Report) -> None:
+            work, reports = students[position]
+            reports[index] = report
+            if all(r is not None for r in reports):
+                self._finish(job_id, position, work, [r for r in reports if r is not None])
+
         while (queue or running) and not self._stop.is_set():
             while queue and len(running) < self.in_flight:
                 position, work = queue.pop(0)
@@ -272,16 +284,26 @@ class BatchRunner:
                 if not jobs:
                     self._finish(job_id, position, work, [])
                 for index, job in enumerate(jobs):
-                    running[self.pool.submit(job)] = (position, index, job)
+                    key = (job.source.text, job.exercises, json.dumps(job.widget, sort_keys=True), job.seed)
+                    if key in graded:
+                        deliver(position, index, graded[key])
+                    elif key in by_content:
+                        running[by_content[key]][1].append((position, index))
+                    else:
+                        by_content[key] = self.pool.submit(job)
+                        running[by_content[key]] = (job, [(position, index)])
             if not running:
                 continue
             done, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
             for future in done:
-                position, index, job = running.pop(future)
-                work, reports = students[position]
-                reports[index] = self.pool.result(job, future)
-                if all(r is not None for r in reports):
-                    self._finish(job_id, position, work, [r for r in reports if r is not None])
+                job, places = running.pop(future)
+                report = self.pool.result(job, future)
+                key = (job.source.text, job.exercises, json.dumps(job.widget, sort_keys=True), job.seed)
+                by_content.pop(key, None)
+                if report.status != "timeout":
+                    graded[key] = report
+                for position, index in places:
+                    deliver(position, index, report)
         if self._stop.is_set():
             for future in running:
                 future.cancel()

@@ -98,7 +98,7 @@ def phong_terms(
     return ambient, diffuse, specular
 
 
-def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool = True) -> Lighting:
+def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
     """The reference lighting of `obj` in `state`, in float64."""
     arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj).items()}
     view = mat_to_numpy(state.view(scene))
@@ -132,21 +132,20 @@ def evaluate(scene: Scene, state: HostState, obj: str, *, with_sensitivity: bool
         )
     color = ambient + diffuse + specular
     sensitivity = np.zeros(len(color))
-    if with_sensitivity:
-        for axis in range(3):
-            for sign in (-1.0, 1.0):
-                step = np.zeros(3)
-                step[axis] = sign * PERTURBATION
-                for perturbed in (
-                    terms(_normalize(n + step), l, v, shin),
-                    terms(n, _normalize(l + step), v, shin),
-                    terms(n, l, _normalize(v + step), shin),
-                ):
-                    change = np.abs(sum(perturbed) - color).max(axis=1)
-                    sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
-        for factor in (1.0 - PERTURBATION, 1.0 + PERTURBATION):
-            change = np.abs(sum(terms(n, l, v, shin * factor)) - color).max(axis=1)
-            sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            step = np.zeros(3)
+            step[axis] = sign * PERTURBATION
+            for perturbed in (
+                terms(_normalize(n + step), l, v, shin),
+                terms(n, _normalize(l + step), v, shin),
+                terms(n, l, _normalize(v + step), shin),
+            ):
+                change = np.abs(sum(perturbed) - color).max(axis=1)
+                sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+    for factor in (1.0 - PERTURBATION, 1.0 + PERTURBATION):
+        change = np.abs(sum(terms(n, l, v, shin * factor)) - color).max(axis=1)
+        sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
     # Where GLSL leaves the formula undefined (a zero-length normal, the light on the vertex, a
     # singular model matrix) there is nothing to judge: such samples are left out.
     scale = 1.0 + np.linalg.norm(vert_sco[:, :3], axis=1)

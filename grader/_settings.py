@@ -12,6 +12,7 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENES = PROJECT_ROOT / "scenes"
 DEFAULT_REFERENCE_SHADERS = PROJECT_ROOT / "reference_shaders"
 DEFAULT_SEED = 20261215
+IMAGE_COMPARES = ("tolerant", "exact", "mean")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -46,7 +47,7 @@ class Settings:
     """An OBJ to use instead of scenes/scene.toml's model (e.g. the course's Patricio.obj)."""
 
     def __post_init__(self) -> None:
-        if self.image_compare not in ("tolerant", "exact", "mean"):
+        if self.image_compare not in IMAGE_COMPARES:
             raise UsageError(f"image_compare must be tolerant, exact or mean, not {self.image_compare!r}")
         if not 8 <= self.image_size <= 4096:
             raise UsageError(f"image_size must be between 8 and 4096, not {self.image_size}")

@@ -114,9 +114,10 @@ def interface_findings(interface: Interface, names: ShaderNames, set_uniforms: s
         findings.append(
             Finding(
                 "unset_uniform",
-                f"The uniform '{name}' is not one the program sets, so it stays 0. The program sets "
-                "proj, view, TG, NormalMatrix and the light uniforms (posFocus, colorFocus or "
-                "colFocus, llumAmbient); give other names in the widget's uniform_names.",
+                f"The uniform '{name}' is not one the program sets (or not with the type it has), "
+                "so it stays 0. The program sets mat4 proj, view and TG, mat3 NormalMatrix, and the "
+                "light uniforms as vec3 (posFocus, colorFocus or colFocus, llumAmbient); give other "
+                "names in the widget's uniform_names.",
             )
         )
     return findings

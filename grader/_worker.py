@@ -59,7 +59,7 @@ def _start_worker(settings: Settings, warm: bool = True) -> None:
 def _run_job(job: GradeJob) -> Report:
     global _grader
     if _grader is None:  # the last job failed: start again with a fresh context
-        _start_worker(_settings)
+        _start_worker(_settings, warm=False)
     assert _grader is not None
     try:
         return _grader.grade(

@@ -62,10 +62,11 @@ def test_a_new_store_on_the_same_database_resumes_where_the_last_stopped(tmp_pat
         assert time.monotonic() < deadline
         time.sleep(0.02)
     runner.stop()
-    assert [j.source.name for j in pool.jobs] == ["ex1.vert", "ex1.vert"] and pool.jobs[0].seed == 5
+    # bob's and cid's shaders are byte-identical: graded once, both get the report
+    assert [j.source.name for j in pool.jobs] == ["ex1.vert"] and pool.jobs[0].seed == 5
     results = store.results(job_id)
     assert [r.student for r in results] == ["ana", "bob", "cid"]
-    assert results[0] == earlier and results[1].scores[1] == 7.0
+    assert results[0] == earlier and results[1].scores[1] == results[2].scores[1] == 7.0
     assert status is not None and status.finished_at is not None and store.unfinished() == []
     assert store.status("nope") is None
     store.close()

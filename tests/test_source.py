@@ -87,3 +87,22 @@ def test_unknown_uniform_is_reported(grader):
     )
     report = grade_text(grader, text, [1])
     assert any(f.kind == "unset_uniform" and "'brillo'" in f.message for f in report.findings)
+
+
+def test_a_uniform_of_another_type_is_reported_not_a_crash(grader):
+    text = (
+        reference(1)
+        .replace("uniform mat4 TG;", "uniform mat3 TG;")
+        .replace("view * TG * vec4(vertex, 1.0)", "view * vec4(TG * vertex, 1.0)")
+        .replace("mat3(view * TG)", "mat3(view) * TG")
+    )
+    report = grade_text(grader, text, [1])
+    assert report.status == "graded" and report.score < 10
+    assert any(f.kind == "unset_uniform" and "'TG'" in f.message for f in report.findings)
+
+
+def test_vec4_vertex_reads_w_1_as_the_program_uploads_it(grader):
+    text = reference(1).replace("in vec3 vertex;", "in vec4 vertex;").replace("vec4(vertex, 1.0)", "vertex")
+    report = grade_text(grader, text, [1])
+    assert report.status == "graded"
+    assert report.score == 10
