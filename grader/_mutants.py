@@ -70,31 +70,57 @@ def _each(pattern: str, source: str) -> Iterator[re.Match[str]]:
             yield match
 
 
+# Operators that replace one piece of text wherever it occurs after the declarations:
+# (operator, description, pattern, replacement).
+_REPLACEMENTS = (
+    ("reflect_sign", "reflect(L, N) instead of reflect(-L, N)", r"reflect\(-", "reflect("),
+    (
+        "drop_view_on_light",
+        "the light without view (used as if in SCO)",
+        r"view \* vec4\(posFocus",
+        "vec4(posFocus",
+    ),
+    (
+        "normal_matrix",
+        "mat3(view * TG) instead of NormalMatrix",
+        r"inverse\(transpose\(mat3\(view \* TG\)\)\)",
+        "mat3(view * TG)",
+    ),
+    ("drop_guard", "drop the matshin == 0 guard", r"\s*\|\|\s*\(matshin == 0\)", ""),
+    ("drop_guard", "drop the dot(N, L) < 0 guard", r"\(dot\(NormSCO, L\) < 0\) \|\| ", ""),
+    ("drop_guard", "drop the dot(R, V) < 0 guard", r"\n\s*if \(dot\(R, V\) < 0\)\n\s*return colRes;", ""),
+    (
+        "fix_exponent",
+        "pow(dot(R, V), 10.0): a fixed exponent",
+        r"pow\(dot\(R, V\), matshin\)",
+        "pow(dot(R, V), 10.0)",
+    ),
+    ("drop_material", "llumAmbient alone as the ambient term", r"llumAmbient \* matamb", "llumAmbient"),
+    ("negate_view", "V = normalize(vertSCO): its sign flipped", r"normalize\(-vertSCO", "normalize(vertSCO"),
+)
+_FLIPS = {">": "<", "<": ">", "==": "!="}
+
+
 def derive_mutants(source: str) -> list[Mutant]:
-    """One mutant per place each operator applies to, in source order."""
+    """One mutant per place each operator applies to."""
     mutants: list[Mutant] = []
 
     def add(operator: str, description: str, text: str) -> None:
         if text != source and all(m.source != text for m in mutants):
             mutants.append(Mutant(operator, description, text))
 
+    def splice(match: re.Match[str], replacement: str) -> str:
+        return source[: match.start()] + replacement + source[match.end() :]
+
     colour = re.search(r"fcolor = (.+);", source)
     if colour:
         terms = [t.strip() for t in _split_top_level(colour.group(1), "+")]
         for i, term in enumerate(terms):
             rest = " + ".join(t for j, t in enumerate(terms) if j != i) or "vec3(0)"
-            name = term.split("(")[0]
-            add(
-                "drop_term",
-                f"drop {name}() from fcolor",
-                source.replace(colour.group(0), f"fcolor = {rest};"),
-            )
-    for match in _each(r"reflect\(-", source):
-        add(
-            "reflect_sign",
-            "reflect(L, N) instead of reflect(-L, N)",
-            source[: match.start()] + "reflect(" + source[match.end() :],
-        )
+            add("drop_term", f"drop {term.split('(')[0]}() from fcolor", splice(colour, f"fcolor = {rest};"))
+    for operator, description, pattern, replacement in _REPLACEMENTS:
+        for match in _each(pattern, source):
+            add(operator, description, splice(match, replacement))
     for match in _each(r"normalize\(", source):
         close = _balanced(source, match.end() - 1)
         inner = source[match.end() : close - 1]
@@ -103,56 +129,15 @@ def derive_mutants(source: str) -> list[Mutant]:
             f"drop normalize({inner})",
             source[: match.start()] + f"({inner})" + source[close:],
         )
-    for match in _each(r"view \* vec4\(posFocus", source):
-        add(
-            "drop_view_on_light",
-            "the light without view (used as if in SCO)",
-            source[: match.start()] + "vec4(posFocus" + source[match.end() :],
-        )
-    for match in _each(r"inverse\(transpose\(mat3\(view \* TG\)\)\)", source):
-        add(
-            "normal_matrix",
-            "mat3(view * TG) instead of NormalMatrix",
-            source[: match.start()] + "mat3(view * TG)" + source[match.end() :],
-        )
-    flips = {">": "<", "<": ">", "==": "!="}
     for match in _each(r"(?<=[\s)])(==|<|>)(?=\s)", source):
         op = match.group(1)
         line = source[source.rfind("\n", 0, match.start()) + 1 : source.find("\n", match.end())].strip()
-        add(
-            "flip_comparison",
-            f"'{op}' flipped to '{flips[op]}' in: {line}",
-            source[: match.start()] + flips[op] + source[match.end() :],
-        )
-    for match in _each(r"\s*\|\|\s*\(matshin == 0\)", source):
-        add("drop_guard", "drop the matshin == 0 guard", source[: match.start()] + source[match.end() :])
-    for match in _each(r"\(dot\(NormSCO, L\) < 0\) \|\| ", source):
-        add("drop_guard", "drop the dot(N, L) < 0 guard", source[: match.start()] + source[match.end() :])
-    for match in _each(r"\n\s*if \(dot\(R, V\) < 0\)\n\s*return colRes;", source):
-        add("drop_guard", "drop the dot(R, V) < 0 guard", source[: match.start()] + source[match.end() :])
+        add("flip_comparison", f"'{op}' flipped to '{_FLIPS[op]}' in: {line}", splice(match, _FLIPS[op]))
     start, _ = _main_body(source)
     body = source[start:]
     if "matspec" in body:
         swapped = body.replace("matspec", "\0").replace("matdiff", "matspec").replace("\0", "matdiff")
         add("swap_materials", "matspec and matdiff swapped", source[:start] + swapped)
-    for match in _each(r"pow\(dot\(R, V\), matshin\)", source):
-        add(
-            "fix_exponent",
-            "pow(dot(R, V), 10.0): a fixed exponent",
-            source[: match.start()] + "pow(dot(R, V), 10.0)" + source[match.end() :],
-        )
-    for match in _each(r"llumAmbient \* matamb", source):
-        add(
-            "drop_material",
-            "llumAmbient alone as the ambient term",
-            source[: match.start()] + "llumAmbient" + source[match.end() :],
-        )
-    for match in _each(r"normalize\(-vertSCO", source):
-        add(
-            "negate_view",
-            "V = normalize(vertSCO): its sign flipped",
-            source[: match.start()] + "normalize(vertSCO" + source[match.end() :],
-        )
     return mutants
 
 

@@ -3,7 +3,9 @@ do, and the corpus of student-like shaders in tests/shaders/."""
 
 from __future__ import annotations
 
+import io
 import tomllib
+import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,3 +79,13 @@ def grade_text(
 
 def reference(n: int) -> str:
     return (REFERENCES / f"ex{n}.vert").read_text(encoding="utf-8")
+
+
+def class_zip(students: dict[str, dict[str, bytes]], root: str = "") -> bytes:
+    """A zip in the class layout of `grader batch`: one folder per student, under `root`."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for student, files in students.items():
+            for name, data in files.items():
+                archive.writestr(f"{root}{student}/{name}", data)
+    return buffer.getvalue()

@@ -14,7 +14,6 @@ import subprocess
 import sys
 import threading
 import time
-import zipfile
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -25,7 +24,7 @@ import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from conftest import REFERENCES, SHADERS, reference
+from conftest import REFERENCES, SHADERS, class_zip, reference
 from grader import Settings
 from grader._report import CheckResult, CompileResult, ExerciseResult, Report
 from grader._service import ServiceSettings, create_app, widget_from_form
@@ -243,15 +242,6 @@ def test_a_full_queue_answers_503_with_retry_after_and_health_still_answers(fake
     pool.gate.set()
     first.join(10)
     assert answers == [200]
-
-
-def class_zip(students: dict[str, dict[str, bytes]]) -> bytes:
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for student, files in students.items():
-            for name, data in files.items():
-                archive.writestr(f"{student}/{name}", data)
-    return buffer.getvalue()
 
 
 def wait_done(client: TestClient, job_id: str, timeout: float = 30) -> dict[str, Any]:

@@ -4,7 +4,6 @@ service being killed."""
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import signal
@@ -13,7 +12,6 @@ import subprocess
 import sys
 import threading
 import time
-import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +20,7 @@ from typing import Any
 import httpx
 import pytest
 
-from conftest import REFERENCES, ROOT, SHADERS, reference
+from conftest import REFERENCES, ROOT, SHADERS, class_zip, reference
 
 TOKEN = "teacher-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -202,15 +200,6 @@ def test_health_answers_within_a_second_while_every_worker_is_busy(server):
 # ---- batch jobs across a restart ---------------------------------------------------------------
 
 
-def class_zip(students: dict[str, dict[str, bytes]]) -> bytes:
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for student, files in students.items():
-            for name, data in files.items():
-                archive.writestr(f"class/{student}/{name}", data)
-    return buffer.getvalue()
-
-
 def submit(server: Server, data: bytes) -> str:
     answer = httpx.post(f"{server.url}/batch", files={"zip": ("class.zip", data)}, headers=AUTH, timeout=30)
     assert answer.status_code == 202, answer.text
@@ -234,7 +223,7 @@ def test_batch_jobs_survive_the_service_being_killed(tmp_path):
     # after the students before zed are graded and stored.
     first = start_server(tmp_path, workers=1, GRADER_TIME_LIMIT="60")
     try:
-        finished = submit(first, class_zip({"ana": {"ex1.vert": ref[1]}}))
+        finished = submit(first, class_zip({"ana": {"ex1.vert": ref[1]}}, root="class/"))
         before = wait_done(first, finished)
         unfinished = submit(
             first,
@@ -244,7 +233,8 @@ def test_batch_jobs_survive_the_service_being_killed(tmp_path):
                     "cid": {"ex2.vert": broken},
                     "dan": {"notes.txt": b"no shader"},
                     "zed": {"ex1.vert": HANG.encode()},
-                }
+                },
+                root="class/",
             ),
         )
         deadline = time.monotonic() + 60
