@@ -134,7 +134,10 @@ def floor_seconds(grader: Grader, cases: list[Case]) -> float:
         program = grader.gl.compile(_fresh(case.source).text)
         lights = find_light_uniforms(program.interface, grader.scene)
         draws = [make_draw(program.interface, grader.scene, state, obj, lights) for obj in DRAWN]
-        grader.gl.capture(program, draws[0])
+        # The capture a grading makes: of Patricio's distinct vertices (Scene.samples).
+        grader.gl.capture(
+            program, make_draw(program.interface, grader.scene, state, "figure", lights, distinct=True)
+        )
         grader.gl.render(program, draws, grader.scene.clear_color)
         grader.gl.forget(program)
     return (time.perf_counter() - started) / len(cases)

@@ -71,15 +71,15 @@ def full_tolerance(lighting: Lighting) -> np.ndarray:
 
 
 def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, int]:
-    """The vertices a check judges (selected and stable), their tolerance, and how many
-    selected vertices were left out as unstable."""
+    """The samples a check judges (selected and stable), their tolerance, and how many drawn
+    vertices were left out as unstable."""
     found = lighting.selections.get(where)
     if found is None:
         selected = sample_mask(where, lighting)
         stable = stable_mask(lighting)
         index = np.flatnonzero(selected & stable)
         tolerance = color_tolerance(lighting)[index].astype(np.float32)
-        found = (index, tolerance, int(np.count_nonzero(selected & ~stable)))
+        found = (index, tolerance, int(lighting.weight[selected & ~stable].sum()))
         lighting.selections[where] = found
     return found
 

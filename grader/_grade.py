@@ -33,7 +33,7 @@ from ._compare import (
 )
 from ._errors import GradingTimeout
 from ._exercises import Check, Exercise, load_exercises, select, variant_states
-from ._gl import GLContext, Program, ShaderBuildError
+from ._gl import Draw, GLContext, Program, ShaderBuildError
 from ._host import LightSpace, LightUniforms, find_light_uniforms, make_draw
 from ._judge import judge_floor_wall_material, judge_keys, judge_light_uniforms
 from ._mistakes import Mistake, load_mistakes
@@ -219,7 +219,8 @@ class Grader:
 
         def capture() -> tuple[np.ndarray, np.ndarray]:
             started = time.perf_counter()
-            out = self.gl.capture(program, make_draw(program.interface, self.scene, state, drawn, lights))
+            draw = make_draw(program.interface, self.scene, state, drawn, lights, distinct=True)
+            out = self.gl.capture(program, draw)
             if drawn == "figure":
                 self._fastest_reference_s = min(self._fastest_reference_s, time.perf_counter() - started)
             return out
@@ -408,22 +409,32 @@ class Grader:
         if found is None:
             if time.perf_counter() > deadline:
                 raise GradingTimeout
-            draw = make_draw(run.program.interface, self.scene, state, drawn, run.lights, run.space)
-            started = time.perf_counter()
-            colors, positions = self.gl.capture(run.program, draw)
-            elapsed = time.perf_counter() - started
+            # A shader that reads gl_VertexID may shade a vertex's copies differently: it is
+            # drawn whole, and its outputs at the samples' rows are kept.
+            whole = "gl_VertexID" in run.program.source
+            draw = make_draw(
+                run.program.interface, self.scene, state, drawn, run.lights, run.space, distinct=not whole
+            )
+            colors, positions, elapsed = self._timed_capture(run.program, draw)
+            if elapsed > self.settings.slow_draw_s:
+                # The program's first draw pays the driver's compile; a second one tells that
+                # from a loop.
+                colors, positions, elapsed = self._timed_capture(run.program, draw)
+            if whole:
+                samples = self.scene.samples(drawn).rows
+                colors, positions = colors[samples], positions[samples]
             if drawn == "figure":
                 run.submission.fastest_figure_s = min(run.submission.fastest_figure_s, elapsed)
             if elapsed > self.settings.slow_draw_s:
-                # A draw the reference makes in a millisecond: a loop the driver cut short (or
-                # one that ends too late). The rest would only take the worker longer.
+                # A draw the reference makes in a fraction of a millisecond: a loop the driver
+                # cut short (or one that ends too late). The rest would only take the worker longer.
                 reference = (
                     f"the reference takes {1000 * self._fastest_reference_s:.1f} ms"
                     if self._fastest_reference_s < float("inf")
                     else "the reference takes about a millisecond"
                 )
                 raise GradingTimeout(
-                    f"Grading stopped: one draw of the scene took {elapsed:.1f} s, where {reference}. "
+                    f"Grading stopped: one draw of the scene took {elapsed:.2f} s, where {reference}. "
                     "Look for a loop that never ends or runs very many times."
                 )
             if np.isfinite(colors).all() and np.isfinite(positions).all():  # one reduction each
@@ -435,6 +446,11 @@ class Grader:
         if not found[2][rows].all():
             run.non_finite[(obj, state.label)] = state
         return found[0][rows], found[1][rows]
+
+    def _timed_capture(self, program: Program, draw: Draw) -> tuple[np.ndarray, np.ndarray, float]:
+        started = time.perf_counter()
+        colors, positions = self.gl.capture(program, draw)
+        return colors, positions, time.perf_counter() - started
 
     def _evaluate(
         self, exercise: Exercise, states: list[HostState], run: _Run, widget: Widget, deadline: float
@@ -498,6 +514,7 @@ class Grader:
         position = check.quantity == "position"
         for state in (s for s in states if s.variant in check.variants):
             for obj in objects:
+                weight = self.scene.weights(obj)
                 found = self._differences(exercise, run, state, obj, deadline)
                 if position:
                     index, good, error = found.positions.index, found.positions.ok, found.positions.error
@@ -506,8 +523,9 @@ class Grader:
                     error = found.color_error[index]
                     good = error <= tolerance
                     left_out += skipped
-                ok += int(np.count_nonzero(good))
-                total += len(good)
+                counted = weight[index]
+                ok += int(counted[good].sum())
+                total += int(counted.sum())
                 if not good.all():
                     bad = index[~good]
                     failing.append((state, obj, check.quantity, bad))
@@ -536,7 +554,8 @@ class Grader:
     def _describe_sample(
         self, worst: tuple[float, HostState, str, int, np.ndarray, np.ndarray]
     ) -> dict[str, Any]:
-        _, state, obj, index, got, want = worst
+        _, state, obj, sample, got, want = worst
+        index = self.scene.drawn_row(obj, sample)
         if obj == "figure":
             material = self.scene.figure.materials[int(self.scene.figure.material_index[index])].name
             place = f"Patricio's vertex {index} (material {material})"
@@ -604,7 +623,7 @@ class Grader:
                 (state, obj, quantity, np.array(sorted(index)))
                 for (_, obj, quantity), (state, index) in merged.items()
             ),
-            key=lambda e: -len(e[3]),
+            key=lambda e: -int(self.scene.weights(e[1])[e[3]].sum()),
         )[:MISTAKE_EVIDENCE_DRAWS]
         best: MistakeMatch | None = None
         for mistake in self.mistakes:
@@ -622,8 +641,9 @@ class Grader:
                 else:
                     tolerance = full_tolerance(self.lighting(state, obj))[index]
                     ok = colors_agree(student[0][index], theirs[0][index], tolerance)
-                agree += int(np.count_nonzero(ok))
-                total += len(ok)
+                weight = self.scene.weights(obj)[index]
+                agree += int(weight[ok].sum())
+                total += int(weight.sum())
                 if agree < MISTAKE_AGREEMENT * total:
                     break
             fraction = round(agree / total, 4) if total else 0.0
@@ -672,21 +692,23 @@ class Grader:
         most, example = 0, ""
         for (obj, label), state in sorted(run.non_finite.items(), key=lambda kv: kv[0]):
             colors, positions = self._student_capture(run, state, obj, float("inf"))
+            weight = self.scene.weights(obj)
             bad = np.flatnonzero(~(np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)))
             if obj == "figure":
-                index = self.scene.figure.material_index[bad]
+                index = self.scene.figure.material_index[self.scene.samples(obj).rows[bad]]
                 places.update(
                     f"Patricio's {self.scene.figure.materials[i].name}" for i in set(index.tolist())
                 )
             else:
                 places.add(f"the {obj}")
             nan = np.flatnonzero(np.isnan(colors).any(axis=1) | np.isnan(positions).any(axis=1))
+            bad_count, nan_count = int(weight[bad].sum()), int(weight[nan].sum())
             for cause in undefined_causes(self.lighting(state, obj), nan)[:1]:
-                causes[cause] = causes.get(cause, 0) + len(nan)
-            if len(bad) > len(nan):
-                causes[OVERFLOW] = causes.get(OVERFLOW, 0) + len(bad) - len(nan)
-            if len(bad) > most:
-                most, example = len(bad), label
+                causes[cause] = causes.get(cause, 0) + nan_count
+            if bad_count > nan_count:
+                causes[OVERFLOW] = causes.get(OVERFLOW, 0) + bad_count - nan_count
+            if bad_count > most:
+                most, example = bad_count, label
         why = (
             f" Likely cause: {max(causes, key=lambda c: causes[c])}."
             if causes

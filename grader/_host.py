@@ -62,8 +62,10 @@ def make_draw(
     obj: str,
     lights: LightUniforms,
     light_space: LightSpace = "SCA",
+    distinct: bool = False,
 ) -> Draw:
-    """The uniforms and attributes the program sets for `obj`, restricted to what is active."""
+    """The uniforms and attributes the program sets for `obj`, restricted to what is active;
+    with `distinct`, of its sample vertices only (for a capture; an image needs every one)."""
     view = state.view(scene)
     tg = state.tg(scene, obj)
     uniforms: dict[str, np.ndarray] = {}
@@ -95,6 +97,6 @@ def make_draw(
         if name is not None:
             vec = glm.vec4(*value, 1.0) if active[name] == 4 else glm.vec3(*value)
             put(name, vec)
-    arrays = scene.attributes(state, obj)
+    arrays = scene.attributes(state, obj, distinct)
     attributes = {k: v for k, v in arrays.items() if k in interface.attributes}
     return Draw(attributes=attributes, uniforms=uniforms, vertex_count=int(arrays["vertex"].shape[0]))

@@ -21,7 +21,7 @@ PERTURBATION = 1e-4
 
 @dataclass(frozen=True)
 class Lighting:
-    """Per-vertex reference values for one object in one host state."""
+    """Reference values for one object in one host state, per sample vertex (`Scene.samples`)."""
 
     ambient: np.ndarray  # (n, 3)
     diffuse: np.ndarray  # (n, 3)
@@ -35,6 +35,7 @@ class Lighting:
     model_view_det: float  # det(mat3(view * TG)); 0 makes inverse() undefined
     position: np.ndarray  # (n, 4) clip coordinates
     sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
+    weight: np.ndarray  # (n,) how many drawn vertices each sample stands for
     selections: dict[str, tuple[np.ndarray, np.ndarray, int]] = field(
         default_factory=dict, compare=False, repr=False
     )
@@ -47,7 +48,8 @@ class Lighting:
 
 
 def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
-    """What GLSL leaves undefined at these vertices, in the construct's words, most common first.
+    """What GLSL leaves undefined at these samples, in the construct's words, most common first
+    (counting the drawn vertices each stands for).
     Used to explain a student's NaN or Inf, which drivers produce differently."""
     if len(index) == 0:
         return []
@@ -64,8 +66,10 @@ def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
         "pow(0, 0): dot(R, V) = 0 with matshin = 0": (lighting.r_dot_v[index] == 0)
         & (lighting.shininess[index] == 0),
     }
-    counts = {text: int(np.count_nonzero(mask)) for text, mask in causes.items()}
-    return [text for text, count in sorted(counts.items(), key=lambda kv: -kv[1]) if count > len(index) // 2]
+    weight = lighting.weight[index]
+    counts = {text: int(weight[mask].sum()) for text, mask in causes.items()}
+    half = int(weight.sum()) // 2
+    return [text for text, count in sorted(counts.items(), key=lambda kv: -kv[1]) if count > half]
 
 
 def _normalize(v: np.ndarray) -> np.ndarray:
@@ -99,8 +103,8 @@ def phong_terms(
 
 
 def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
-    """The reference lighting of `obj` in `state`, in float64."""
-    arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj).items()}
+    """The reference lighting of `obj` (figure, floor or wall) in `state`, in float64."""
+    arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj, distinct=True).items()}
     view = mat_to_numpy(state.view(scene))
     tg = mat_to_numpy(state.tg(scene, obj))
     proj = mat_to_numpy(scene.proj())
@@ -169,4 +173,5 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
         model_view_det=det,
         position=vertices @ (proj @ model_view).T,
         sensitivity=sensitivity,
+        weight=scene.weights(obj),
     )

@@ -6,7 +6,7 @@ Matrices are computed the way the C++ program computes them, with glm (PyGLM) in
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -21,6 +21,31 @@ Vec3 = tuple[float, float, float]
 OBJECTS = ("figure", "floor", "wall")
 # What is drawn: the floor and the wall share their TG and material, so they are one draw.
 DRAWN = ("figure", "room")
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The vertices of one drawn object that are shaded, captured and compared: its distinct
+    ones. A vertex shader's outputs depend on its inputs alone, so a corner that several of
+    Patricio's triangles share (each drawn vertex is one triangle corner) is shaded once, and
+    counts for as many drawn vertices as it stands for."""
+
+    rows: np.ndarray  # (k,) the drawn row of each distinct vertex, its first, in drawn order
+    weight: np.ndarray  # (k,) int, how many drawn vertices it stands for
+
+    @classmethod
+    def distinct(cls, *columns: np.ndarray) -> Samples:
+        """The distinct rows of the given per-vertex columns, compared bit for bit."""
+        raw = np.hstack(
+            [np.ascontiguousarray(c, dtype=np.float32).reshape(len(c), -1).view(np.uint32) for c in columns]
+        )
+        _, first, counts = np.unique(raw, axis=0, return_index=True, return_counts=True)
+        order = np.argsort(first)
+        return cls(rows=first[order], weight=counts[order])
+
+    @classmethod
+    def every(cls, count: int) -> Samples:
+        return cls(rows=np.arange(count), weight=np.ones(count, dtype=np.int64))
 
 
 def material_from(table: dict[str, Any], name: str) -> Material:
@@ -72,9 +97,12 @@ class Scene:
     clear_color: Vec3
     names: ShaderNames
     model_path: Path
+    # Caches of what the fields above give; not init fields, so a scene made by replace() starts
+    # them empty.
     _attributes: dict[tuple[object, ...], dict[str, np.ndarray]] = field(
-        default_factory=dict, compare=False, repr=False
+        default_factory=dict, init=False, compare=False, repr=False
     )
+    _samples: dict[str, Samples] = field(default_factory=dict, init=False, compare=False, repr=False)
 
     @classmethod
     def load(cls, scenes_dir: Path, model_path: Path | None = None) -> Scene:
@@ -133,9 +161,34 @@ class Scene:
             return "room", slice(floor, floor + len(self.wall_positions))
         return obj, slice(None)
 
-    def attributes(self, state: HostState, obj: str) -> dict[str, np.ndarray]:
+    def samples(self, obj: str) -> Samples:
+        """The sample vertices of a drawn object: Patricio's distinct vertices (position, normal
+        and material), every vertex of the floor and the wall (12 in all)."""
+        found = self._samples.get(obj)
+        if found is None:
+            if obj == "figure":
+                figure = self.figure
+                found = Samples.distinct(figure.positions, figure.normals, figure.material_index)
+            else:
+                found = Samples.every(len(self.floor_positions) + len(self.wall_positions))
+            self._samples[obj] = found
+        return found
+
+    def weights(self, obj: str) -> np.ndarray:
+        """How many drawn vertices each sample of `obj` (figure, floor or wall) stands for."""
+        drawn, rows = self.part(obj)
+        return self.samples(drawn).weight[rows]
+
+    def drawn_row(self, obj: str, sample: int) -> int:
+        """The drawn vertex (row of the arrays the program uploads) a sample of `obj` stands for."""
+        if obj == "figure":
+            return int(self.samples("figure").rows[sample])
+        return sample
+
+    def attributes(self, state: HostState, obj: str, distinct: bool = False) -> dict[str, np.ndarray]:
         """`state.attributes(self, obj)`, made once per distinct material setting: the same
-        read-only arrays come back, so the GL side uploads each once."""
+        read-only arrays come back, so the GL side uploads each once. With `distinct`, only the
+        rows of Patricio's sample vertices (the floor and the wall keep all theirs)."""
         if obj == "figure":
             key: tuple[object, ...] = (
                 obj,
@@ -146,14 +199,19 @@ class Scene:
             )
         else:
             key = (obj, state.figure_specular, state.floor_wall_material)
-        found = self._attributes.get(key)
+        distinct = distinct and obj == "figure"
+        found = self._attributes.get((distinct, key))
         if found is None:
             if len(self._attributes) > 256:
                 self._attributes.clear()
-            found = state.attributes(self, obj)
+            if distinct:
+                rows = self.samples(obj).rows
+                found = {name: array[rows] for name, array in self.attributes(state, obj).items()}
+            else:
+                found = state.attributes(self, obj)
             for array in found.values():
                 array.flags.writeable = False
-            self._attributes[key] = found
+            self._attributes[(distinct, key)] = found
         return found
 
     def proj(self) -> glm.mat4:
@@ -179,6 +237,18 @@ class HostState:
     light_position: Vec3 = (1.0, 1.0, 1.0)  # always in SCA
     light_color: Vec3 = (0.8, 0.8, 0.8)
     ambient_light: Vec3 = (0.2, 0.2, 0.2)
+
+    def __hash__(self) -> int:
+        # States key every cache of a grading, thousands of lookups each: hashed once.
+        found = self.__dict__.get("_hash")
+        if found is None:
+            found = hash(tuple(getattr(self, f.name) for f in fields(self)))
+            self.__dict__["_hash"] = found
+        return found
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A string's hash differs from one process to the next: a pickled state hashes anew.
+        return {k: v for k, v in self.__dict__.items() if k != "_hash"}
 
     def view(self, scene: Scene) -> glm.mat4:
         view = glm.translate(glm.mat4(1.0), glm.vec3(0.0, 0.0, -2.0 * scene.radius))

@@ -255,12 +255,12 @@ def oracle_agreement(grader: Grader, exercise: Exercise, widget: Widget, seed: i
     for state in states:
         for obj in OBJECTS:
             colors, _ = grader.gl.capture(
-                program, make_draw(program.interface, grader.scene, state, obj, lights)
+                program, make_draw(program.interface, grader.scene, state, obj, lights, distinct=True)
             )
             lighting = grader.lighting(state, obj)
             defined = np.isfinite(lighting.color).all(axis=1) & (lighting.sensitivity <= UNSTABLE)
-            compared += int(np.count_nonzero(defined))
-            left_out += int(np.count_nonzero(~defined))
+            compared += int(lighting.weight[defined].sum())
+            left_out += int(lighting.weight[~defined].sum())
             if not defined.any():
                 continue
             error = np.abs(lighting.color[defined] - colors[defined]).max(axis=1)
@@ -268,7 +268,8 @@ def oracle_agreement(grader: Grader, exercise: Exercise, widget: Widget, seed: i
             i = int(np.argmax(error))
             if error[i] > worst:
                 worst = float(error[i])
-                where = f"{obj} vertex {int(np.flatnonzero(defined)[i])}, {state.label}"
+                vertex = grader.scene.drawn_row(obj, int(np.flatnonzero(defined)[i]))
+                where = f"{obj} vertex {vertex}, {state.label}"
     return {"max_error": worst, "where": where, "vertices": compared, "left_out": left_out}
 
 

@@ -23,6 +23,7 @@ def _lighting(n: int, sensitivity: float = 0.0) -> Lighting:
         model_view_det=1.0,
         position=np.zeros((n, 4)),
         sensitivity=np.full(n, sensitivity),
+        weight=np.ones(n, dtype=np.int64),
     )
 
 

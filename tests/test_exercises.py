@@ -45,7 +45,8 @@ def test_every_check_has_samples_to_judge(number, seed):
             for obj in check.objects:
                 lighting = evaluate(SCENE, state, obj)
                 judged += int((sample_mask(check.where, lighting) & stable_mask(lighting)).sum())
-        assert judged >= 6, (check.name, judged)
+        # Distinct vertices: a corner that six triangles share is one sample, not six.
+        assert judged >= 20, (check.name, judged)
 
 
 def test_exercise_1_has_no_specular_anywhere():

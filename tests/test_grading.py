@@ -56,7 +56,7 @@ def test_endless_loop_stops_at_the_time_limit():
 def test_a_draw_far_too_slow_stops_grading_at_once(grader):
     report = grade_file(grader, SHADERS / "mistakes" / "endless_loop_accumulate.vert", [1, 2])
     assert report.status == "timeout" and report.score == 0
-    assert report.timing["total"] < 4  # one capped draw (~1.5 s), not the 6 s limit
+    assert report.timing["total"] < 2  # two capped draws (~0.3 s each), not the 6 s limit
     assert any("one draw of the scene took" in f.message for f in report.findings)
 
 
@@ -129,3 +129,31 @@ def test_identical_submission_reuses_its_report(grader):
     assert again.to_json(timing=False) == first.to_json(timing=False)
     other_seed = grader.grade(decode_source(path.read_bytes()), [1, 2], seed=first.seed + 1)
     assert "reused" not in other_seed.timing and other_seed.seed == first.seed + 1
+
+
+@pytest.mark.parametrize(
+    ("name", "exercises"),
+    [
+        ("reflect_wrong_sign.vert", [2]),
+        ("no_normal_matrix_mat3_mv.vert", [2, 6]),
+        ("nan_output_pow_negative.vert", [2]),
+    ],
+)
+def test_drawing_the_distinct_vertices_grades_as_drawing_them_all(grader, name, exercises):
+    """A source that names gl_VertexID is drawn whole; its report must be the same, partial
+    credit, counts, NaN findings and example vertices included."""
+    text = (SHADERS / "mistakes" / name).read_text()
+    distinct = grade_text(grader, text, exercises)
+    whole = grade_text(grader, text + "\n// gl_VertexID\n", exercises)
+    assert 0 < distinct.score < distinct.max_score
+    # As JSON: a NaN the shader wrote is not equal to itself in a dict.
+    assert whole.to_json(timing=False) == distinct.to_json(timing=False)
+
+
+def test_a_shader_that_reads_gl_vertexid_is_drawn_whole(grader):
+    # Wrong past the first 2000 drawn vertices only: drawing the 1,624 distinct vertices alone
+    # (ids 0 to 1623) would never see it.
+    text = reference(1).replace("fcolor = ", "fcolor = (gl_VertexID >= 2000) ? vec3(1.0, 0.0, 0.0) : ", 1)
+    assert text != reference(1)
+    report = grade_text(grader, text, [1])
+    assert report.status == "graded" and report.score < 8

@@ -67,3 +67,20 @@ def test_figure_script_reproduces_the_committed_model(tmp_path):
         sys.argv = argv
     for name in ("figure.obj", "figure.mtl"):
         assert (out / name).read_bytes() == (ROOT / "scenes" / "model" / name).read_bytes()
+
+
+def test_the_samples_are_the_distinct_vertices_and_count_for_every_drawn_one():
+    scene = Scene.load(ROOT / "scenes")
+    figure = scene.figure
+    samples = scene.samples("figure")
+    assert samples.weight.sum() == figure.vertex_count
+    assert len(samples.rows) < figure.vertex_count / 3  # each corner is shared by several triangles
+    assert np.all(np.diff(samples.rows) > 0)  # first occurrences, in drawn order
+    # Every drawn vertex has the inputs of exactly one sample.
+    key = np.c_[figure.positions, figure.normals, figure.material_index]
+    distinct = {tuple(row) for row in key[samples.rows]}
+    assert len(distinct) == len(samples.rows)
+    assert {tuple(row) for row in key} == distinct
+    room = scene.samples("room")
+    assert room.weight.tolist() == [1] * (len(scene.floor_positions) + len(scene.wall_positions))
+    assert scene.drawn_row("figure", 3) == samples.rows[3] and scene.drawn_row("wall", 3) == 3

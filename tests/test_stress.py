@@ -85,7 +85,7 @@ def _scene_and_state(grader, case):
         np.arange(N),
         case["materials"],
     )
-    scene = replace(grader.scene, figure=model, _attributes={})
+    scene = replace(grader.scene, figure=model)
     state = HostState(
         angle_y=case["angle_y"],
         angle_x=case["angle_x"],
@@ -113,7 +113,8 @@ def _scene_and_state(grader, case):
 def _capture(grader, scene, state, source):
     program = grader.gl.compile(source)
     lights = find_light_uniforms(program.interface, scene)
-    return grader.gl.capture(program, make_draw(program.interface, scene, state, "figure", lights))
+    draw = make_draw(program.interface, scene, state, "figure", lights, distinct=True)
+    return grader.gl.capture(program, draw)
 
 
 @STRESS
@@ -152,7 +153,7 @@ def test_geometry_at_the_near_and_far_planes(grader):
     normals = np.tile(np.array([0.0, 0.0, 1.0], dtype=np.float32), (4, 1))
     material = Material("m", (0.1, 0.1, 0.1), (0.5, 0.5, 0.5), (0.5, 0.5, 0.5), 50.0)
     model = Model(positions, normals, np.zeros(4, int), (material,))
-    scene = replace(grader.scene, figure=model, _attributes={})
+    scene = replace(grader.scene, figure=model)
     state = HostState(floor_wall_material=scene.default_floor_material)
     colors, clip = _capture(grader, scene, state, reference(5))
     assert np.isfinite(colors).all() and np.isfinite(clip).all()
@@ -169,7 +170,7 @@ def test_undefined_constructs_are_named(grader):
     normals = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 1]], dtype=np.float32)
     material = Material("m", (0.1, 0.1, 0.1), (0.5, 0.5, 0.5), (0.5, 0.5, 0.5), 0.0)
     model = Model(positions, normals, np.zeros(4, int), (material,))
-    scene = replace(grader.scene, figure=model, _attributes={})
+    scene = replace(grader.scene, figure=model)
     state = HostState(floor_wall_material=scene.default_floor_material)
     lighting = evaluate(scene, state, "figure")
     assert "zero-length normal" in undefined_causes(lighting, np.array([0]))[0]
