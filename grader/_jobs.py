@@ -208,8 +208,9 @@ def _sqlite_pragmas(connection: Any, _record: Any) -> None:
 
 class BatchRunner:
     """A thread that grades the stored jobs' students in the pool, oldest job first, with at
-    most `in_flight` gradings at once so that students' interactive requests are not stuck
-    behind a class."""
+    most `in_flight` gradings in the pool at once (more only for one student with more files).
+    The pool takes jobs first come, first served, so a student's interactive request waits
+    behind at most `in_flight` of a class's gradings, not behind the whole class."""
 
     def __init__(self, store: JobStore, pool: Pool, exercises: Sequence[int], in_flight: int) -> None:
         self.store = store
@@ -277,7 +278,8 @@ class BatchRunner:
                 self._finish(job_id, position, work, [r for r in reports if r is not None])
 
         while (queue or running) and not self._stop.is_set():
-            while queue and len(running) < self.in_flight:
+            # Gradings, not students, are counted: a student with six files takes six places.
+            while queue and (not running or len(running) + len(queue[0][1].files) <= self.in_flight):
                 position, work = queue.pop(0)
                 jobs = work.jobs(status.seed)
                 students[position] = (work, [None] * len(jobs))

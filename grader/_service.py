@@ -305,16 +305,25 @@ class _Service:
                 f"the grader is busy ({self.in_flight} shaders are being graded); try again in {wait_s} s",
                 {"Retry-After": str(max(1, wait_s))},
             )
-        self.in_flight += 1
         started = time.perf_counter()
-        try:
-            future = self.pool.submit(job)
-            await _finished(future)
-            report = self.pool.result(job, future)
-        finally:
-            self.in_flight -= 1
+        future = self.pool.submit(job)
+        self.in_flight += 1
+        loop = asyncio.get_running_loop()
+
+        def ended(_: Future[Any]) -> None:
+            # Counted until the worker is done, not until the client stops waiting: a client
+            # that disconnects leaves its job running (its report is kept for a retry).
+            with suppress(RuntimeError):  # the loop closed: the service stopped meanwhile
+                loop.call_soon_threadsafe(self._job_ended)
+
+        future.add_done_callback(ended)
+        await _finished(future)
+        report = self.pool.result(job, future)
         self.average_s = 0.8 * self.average_s + 0.2 * (time.perf_counter() - started)
         return report
+
+    def _job_ended(self) -> None:
+        self.in_flight -= 1
 
     def check_token(self, credentials: HTTPAuthorizationCredentials | None) -> None:
         token = self.settings.token

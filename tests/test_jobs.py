@@ -3,6 +3,7 @@ same database, and the runner resumes at the first student without a result."""
 
 from __future__ import annotations
 
+import threading
 import time
 from concurrent.futures import Future
 from typing import Any
@@ -69,4 +70,54 @@ def test_a_new_store_on_the_same_database_resumes_where_the_last_stopped(tmp_pat
     assert results[0] == earlier and results[1].scores[1] == results[2].scores[1] == 7.0
     assert status is not None and status.finished_at is not None and store.unfinished() == []
     assert store.status("nope") is None
+    store.close()
+
+
+class SlowPool(InstantPool):
+    """Answers each job after a moment, counting how many are outstanding at most."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.outstanding = 0
+        self.seen: list[tuple[str, int]] = []  # (source, gradings outstanding once it is in)
+        self._lock = threading.Lock()
+
+    def submit(self, job: GradeJob) -> Future[Any]:
+        answered = super().submit(job)
+        future: Future[Any] = Future()
+        with self._lock:
+            self.outstanding += 1
+            self.seen.append((job.source.text, self.outstanding))
+
+        def answer() -> None:
+            time.sleep(0.02)
+            with self._lock:
+                self.outstanding -= 1
+            future.set_result(answered.result())
+
+        threading.Thread(target=answer).start()
+        return future
+
+
+def test_the_runner_keeps_at_most_its_share_of_gradings_in_the_pool(tmp_path):
+    def files(name: str, count: int) -> dict[str, bytes]:
+        return {f"ex{n}.vert": SHADER + f"// {name} {n}\n".encode() for n in range(1, count + 1)}
+
+    students = [plan_student(f"s{i}", files(f"s{i}", 2), EXERCISES, 1024) for i in range(6)]
+    students.append(plan_student("six", files("six", 6), EXERCISES, 1024))
+    store = JobStore(f"sqlite:///{tmp_path / 'jobs.db'}")
+    job_id = store.create(students, EXERCISES, seed=1)
+    pool = SlowPool()
+    runner = BatchRunner(store, pool, EXERCISES, in_flight=3)
+    runner.start()
+    deadline = time.monotonic() + 20
+    while (status := store.status(job_id)) is not None and status.state != DONE:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner.stop()
+    assert len(pool.jobs) == 6 * 2 + 6 and len(store.results(job_id)) == 7
+    # Three at most, or one student's six files on their own.
+    assert all(count <= 3 for text, count in pool.seen if "six" not in text)
+    six = [count for text, count in pool.seen if "six" in text]
+    assert len(six) == 6 and six[0] == 1  # let in when nothing else was running
     store.close()

@@ -4,6 +4,7 @@ pool, and a few with real workers: a grading, a timeout and a crashed worker."""
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import io
 import json
@@ -25,9 +26,9 @@ from fastapi.testclient import TestClient
 from PIL import Image
 
 from conftest import REFERENCES, SHADERS, class_zip, reference
-from grader import Settings
+from grader import Settings, decode_source
 from grader._report import CheckResult, CompileResult, ExerciseResult, Report
-from grader._service import ServiceSettings, create_app, widget_from_form
+from grader._service import ServiceBusy, ServiceSettings, _Service, create_app, widget_from_form
 from grader._worker import GradeJob
 
 TOKEN = "s3cret-token"
@@ -442,3 +443,30 @@ def test_a_crashed_worker_is_replaced_and_its_job_answered_with_an_error(real):
     body = answer.json()
     assert body["status"] == "error" and "worker died" in body["findings"][0]["message"]
     assert real.post("/grade", files=upload(), data={"exercise": "1"}).json()["status"] == "graded"
+
+
+def test_a_client_that_stops_waiting_leaves_its_job_counted_until_it_ends(tmp_path):
+    """The queue limit counts the workers' jobs: a disconnect cancels the wait, not the job."""
+    pool = FakePool(Settings())
+    pool.gate.clear()
+    service = _Service(ServiceSettings(data_dir=tmp_path, queue_size=1, workers=1), pool)
+
+    async def scenario() -> list[int]:
+        seen = []
+        waiting = asyncio.create_task(service.grade(GradeJob(decode_source(SHADER, "ex1.vert"), (1,))))
+        await asyncio.sleep(0.05)
+        waiting.cancel()  # what Starlette does when the client disconnects
+        with pytest.raises(asyncio.CancelledError):
+            await waiting
+        seen.append(service.in_flight)
+        with pytest.raises(ServiceBusy):
+            await service.grade(GradeJob(decode_source(SHADER, "ex1.vert"), (1,)))
+        pool.gate.set()
+        for _ in range(100):
+            await asyncio.sleep(0.01)
+            if service.in_flight == 0:
+                break
+        seen.append(service.in_flight)
+        return seen
+
+    assert asyncio.run(scenario()) == [1, 0]
