@@ -19,6 +19,7 @@ import statistics
 import time
 import tomllib
 import uuid
+from contextlib import ExitStack
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -76,17 +77,37 @@ class Run:
     reports: dict[str, Report]
 
 
-def run_configuration(label: str, settings: Settings, cases: list[Case]) -> Run:
-    with Grader(settings) as grader:
-        grader.warm()
-        reports: dict[str, Report] = {}
-        started = time.perf_counter()
-        for case in cases:
-            reports[case.name] = grader.grade(
-                _fresh(case.source), case.exercises, parse_widget(case.widget or None)
-            )
-        elapsed = time.perf_counter() - started
-    return Run(label, settings, elapsed / len(cases), reports)
+# Passes over the corpus per timing; the fastest is kept, since one pass (2 s) can meet a
+# moment of load on a shared machine (a pass's time only ever grows with noise).
+PASSES = 3
+
+
+def run_configurations(
+    configurations: list[tuple[str, Settings]], cases: list[Case], passes: int = PASSES
+) -> list[Run]:
+    """Grades the corpus `passes` times under each configuration, each in its own warm grader,
+    each source new each time. The passes take turns across the configurations, so that a
+    spell of load on the machine falls on one pass of several rather than on every pass of
+    one; each configuration's time is its fastest pass's. Grading is deterministic: every pass
+    gives the same grades."""
+    with ExitStack() as stack:
+        graders = [stack.enter_context(Grader(settings)) for _, settings in configurations]
+        for grader in graders:
+            grader.warm()
+        reports: list[dict[str, Report]] = [{} for _ in configurations]
+        times: list[list[float]] = [[] for _ in configurations]
+        for _ in range(passes):
+            for grader, mine, spent in zip(graders, reports, times, strict=True):
+                started = time.perf_counter()
+                for case in cases:
+                    mine[case.name] = grader.grade(
+                        _fresh(case.source), case.exercises, parse_widget(case.widget or None)
+                    )
+                spent.append(time.perf_counter() - started)
+    return [
+        Run(label, settings, min(spent) / len(cases), mine)
+        for (label, settings), mine, spent in zip(configurations, reports, times, strict=True)
+    ]
 
 
 def errors(run: Run, truth: Run) -> dict[str, float]:
@@ -116,18 +137,23 @@ def configurations(quick: bool) -> list[tuple[str, Settings]]:
     sizes = (64, 512) if quick else (32, 64, 128, 512)
     sweep += [(f"image {n} px", replace(base, image_size=n)) for n in sizes]
     sweep += [("MSAA 4x", replace(base, msaa_samples=4))]
-    scales = (0.34,) if quick else (0.34, 0.5, 2.0)
+    scales = (0.17,) if quick else (0.17, 0.25, 0.5, 1.5)
     sweep += [(f"variants x{s:g}", replace(base, variant_scale=s)) for s in scales]
     sweep += [("samples alone (no images)", replace(base, image_checks=False))]
     sweep += [(f"image compare: {m}", replace(base, image_compare=m)) for m in ("exact", "mean")]
     return sweep
 
 
-GROUND_TRUTH = Settings(image_size=512, msaa_samples=4, variant_scale=2.0)
+# Twice the states of the sweep's largest, so that no setting is measured against its own states.
+GROUND_TRUTH = Settings(image_size=512, msaa_samples=4, variant_scale=3.0)
 
 
-def floor_seconds(grader: Grader, cases: list[Case]) -> float:
+def floor_seconds(grader: Grader, cases: list[Case], passes: int = PASSES) -> float:
     """The bare floor per shader: one compile, one capture and one draw of a new source."""
+    return min(_floor_pass(grader, cases) for _ in range(passes))
+
+
+def _floor_pass(grader: Grader, cases: list[Case]) -> float:
     state = grader.states(grader.exercises[2], Widget(), grader.settings.seed)[0]
     started = time.perf_counter()
     for case in cases:
@@ -143,8 +169,9 @@ def floor_seconds(grader: Grader, cases: list[Case]) -> float:
     return (time.perf_counter() - started) / len(cases)
 
 
-def batch_seconds(cases: list[Case], jobs: int) -> float:
-    """Wall time per shader of a batch through the warm worker pool."""
+def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES) -> float:
+    """Wall time per shader of one batch through the warm worker pool: the corpus `passes`
+    times over, every source new, as a class of that many students."""
     settings = Settings()
     with WorkerPool(settings, jobs=jobs) as pool:
         warm = [
@@ -154,17 +181,21 @@ def batch_seconds(cases: list[Case], jobs: int) -> float:
         for future in warm:
             future.result()
         started = time.perf_counter()
-        futures = [pool.submit(GradeJob(_fresh(c.source), c.exercises, c.widget)) for c in cases]
+        futures = [
+            pool.submit(GradeJob(_fresh(c.source), c.exercises, c.widget))
+            for _ in range(passes)
+            for c in cases
+        ]
         for future in futures:
             future.result()
-        return (time.perf_counter() - started) / len(cases)
+        return (time.perf_counter() - started) / len(futures)
 
 
-def targets(cases: list[Case]) -> tuple[dict[str, float], str]:
+def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], str]:
     results: dict[str, float] = {}
     with Grader() as grader:
         grader.warm()
-        results["floor_s"] = floor_seconds(grader, cases)
+        results["floor_s"] = floor_seconds(grader, cases, passes)
         final = (CORPUS / "correct" / "ex6_final.vert").read_text()
         widget = parse_widget(FINAL_WIDGET)
         times = []
@@ -188,7 +219,7 @@ def targets(cases: list[Case]) -> tuple[dict[str, float], str]:
         out = io.StringIO()
         pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(12)
     for jobs in sorted({1, os.cpu_count() or 1}):
-        results[f"batch_jobs{jobs}_s_per_shader"] = batch_seconds(cases, jobs)
+        results[f"batch_jobs{jobs}_s_per_shader"] = batch_seconds(cases, jobs, passes)
     return results, out.getvalue()
 
 
@@ -221,13 +252,15 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
 def run_bench(out: Path, quick: bool = False) -> str:
     cases = load_cases(12 if quick else None)
-    truth = run_configuration("ground truth (512 px, MSAA 4x, variants x2)", GROUND_TRUTH, cases)
+    passes = 1 if quick else PASSES
+    truth, *runs = run_configurations(
+        [("ground truth (512 px, MSAA 4x, variants x3)", GROUND_TRUTH), *configurations(quick)], cases, passes
+    )
     rows = []
-    for label, settings in configurations(quick):
-        run = run_configuration(label, settings, cases)
-        rows.append({"label": label, "ms": 1000 * run.seconds_per_submission, **errors(run, truth)})
+    for run in runs:
+        rows.append({"label": run.label, "ms": 1000 * run.seconds_per_submission, **errors(run, truth)})
     rows.append({"label": truth.label, "ms": 1000 * truth.seconds_per_submission, **errors(truth, truth)})
-    measured, profile = targets(cases)
+    measured, profile = targets(cases, passes)
     out.mkdir(parents=True, exist_ok=True)
     plot(rows, out / "bench.png")
     (out / "bench.json").write_text(json.dumps({"rows": rows, "targets": measured}, indent=2) + "\n")
@@ -251,9 +284,10 @@ def run_bench(out: Path, quick: bool = False) -> str:
     ]
     for key, value in measured.items():
         if key.startswith("batch_"):
+            workers = key.removeprefix("batch_jobs").removesuffix("_s_per_shader")
             lines.append(
-                f"| {key.replace('_', ' ')} | {value * 1000:.0f} ms = {value / floor:.2f}x the floor "
-                "| <= 1.5x (stretch 1.2x) |"
+                f"| batch through {workers} warm worker(s), {passes}x the corpus, wall time per shader "
+                f"| {value * 1000:.0f} ms = {value / floor:.2f}x the floor | <= 1.5x (stretch 1.2x) |"
             )
     lines.append(
         "| one shader, all six exercises, warm (median) "

@@ -187,7 +187,8 @@ def variant_states(
         if "presses" in spec:
             starts = _key_presses(spec, base, key_moves or {}, exercise, name, scale)
         else:
-            count = max(1, round(int(spec.get("count", 1)) * scale))
+            # A variant without a count is one fixed state, whatever the scale.
+            count = max(1, round(int(spec["count"]) * scale)) if "count" in spec else 1
             starts = [(f"{name} {i + 1}" if "count" in spec else name, {}) for i in range(count)]
         for label, changes in starts:
             changes = {"variant": name, "label": label, **changes, **_drawn(spec, rng, materials)}

@@ -27,26 +27,32 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def oracle_agreement(grader: Grader) -> list[str]:
     rows = [
-        "| exercise | variants | vertices compared | max colour difference | max position difference |",
-        "|---|---|---|---|---|",
+        "| exercise | variants | vertices compared | max colour difference "
+        "| max beyond the sample's sensitivity | max position difference |",
+        "|---|---|---|---|---|---|",
     ]
     widget = parse_widget(CORRECT_WIDGET)
     for number, exercise in sorted(grader.exercises.items()):
         states = grader.states(exercise, widget, grader.settings.seed)
-        worst_colour = worst_position = 0.0
+        worst_colour = worst_beyond = worst_position = 0.0
         compared = 0
         for state in states:
             for obj in OBJECTS:
                 colours, positions = grader.known_outputs(exercise.reference_source, state, obj)
                 lighting = grader.lighting(state, obj)
                 defined = np.isfinite(lighting.sensitivity)
-                worst_colour = max(worst_colour, float(np.abs(colours - lighting.color)[defined].max()))
+                difference = np.abs(colours - lighting.color).max(axis=1)[defined]
+                worst_colour = max(worst_colour, float(difference.max()))
+                worst_beyond = max(worst_beyond, float((difference - lighting.sensitivity[defined]).max()))
                 scale = 1.0 + np.abs(lighting.position[:, 3:])
                 worst_position = max(
                     worst_position, float((np.abs(positions - lighting.position) / scale).max())
                 )
-                compared += int(defined.sum())
-        rows.append(f"| {number} | {len(states)} | {compared} | {worst_colour:.1e} | {worst_position:.1e} |")
+                compared += int(lighting.weight[defined].sum())  # drawn vertices
+        rows.append(
+            f"| {number} | {len(states)} | {compared} | {worst_colour:.1e} | {max(worst_beyond, 0):.1e} "
+            f"| {worst_position:.1e} |"
+        )
     return rows
 
 
@@ -59,8 +65,8 @@ def left_out(grader: Grader) -> list[str]:
         for state in grader.states(exercise, widget, grader.settings.seed):
             for obj in OBJECTS:
                 lighting = grader.lighting(state, obj)
-                counts[state.variant] += int(np.count_nonzero(lighting.sensitivity > UNSTABLE))
-                totals[state.variant] += len(lighting.sensitivity)
+                counts[state.variant] += int(lighting.weight[lighting.sensitivity > UNSTABLE].sum())
+                totals[state.variant] += int(lighting.weight.sum())
         rows.extend(f"| {number} | {v} | {totals[v]} | {counts[v]} |" for v in totals)
     return rows
 
@@ -133,7 +139,12 @@ of every exercise, over Patricio, the floor and the wall (vertices where the for
 
 {chr(10).join(agreement)}
 
-Position differences are relative to 1 + |w|. `tests/test_accuracy.py` requires < 1e-4 (colour).
+Position differences are relative to 1 + |w|. Where the formula branches (dot(N, L) within
+1e-8 of 0 under a grazing light), float32 and float64 can take different sides of the
+`dot(N, L) < 0` guard: the colour then differs by as much as the sample's sensitivity (how far
+its colour moves under perturbations of 1e-4), which is also the slack the grader gives it.
+`tests/test_accuracy.py` and `grader selftest` require the difference beyond the sensitivity to
+be under 1e-4.
 
 ## Mutation score
 

@@ -21,7 +21,10 @@ def test_reference_shaders_agree_with_the_oracle(grader, number):
             colors, positions = grader.known_outputs(exercise.reference_source, state, obj)
             lighting = grader.lighting(state, obj)
             defined = np.isfinite(lighting.color).all(axis=1)
-            worst_color = max(worst_color, float(np.abs(colors - lighting.color)[defined].max()))
+            # Where the formula branches (a grazing light), float32 and float64 may take different
+            # sides: by as much as the sample's sensitivity says, and no more.
+            beyond = np.abs(colors - lighting.color).max(axis=1) - lighting.sensitivity
+            worst_color = max(worst_color, float(beyond[defined].max()))
             scale = 1.0 + np.abs(lighting.position[:, 3:])
             worst_position = max(worst_position, float((np.abs(positions - lighting.position) / scale).max()))
     assert worst_color < 1e-4

@@ -5,15 +5,22 @@ from __future__ import annotations
 from dataclasses import replace
 
 from grader import Settings
-from grader._bench import errors, load_cases, plot, run_configuration
+from grader._bench import errors, load_cases, plot, run_configurations
 
 
 def test_bench_measures_time_and_error(tmp_path):
     cases = [
         c for c in load_cases() if c.name in ("correct/ex2_max_dot.vert", "mistakes/lambert_for_phong.vert")
     ]
-    truth = run_configuration("truth", Settings(image_size=128, variant_scale=1.0), cases)
-    cheap = run_configuration("cheap", replace(Settings(), image_size=32, variant_scale=0.34), cases)
+    truth, cheap = run_configurations(
+        [
+            ("truth", Settings(image_size=128, variant_scale=1.0)),
+            ("cheap", replace(Settings(), image_size=32, variant_scale=0.34)),
+        ],
+        cases,
+        passes=2,
+    )
+    assert (truth.label, cheap.label) == ("truth", "cheap") and cheap.settings.image_size == 32
     assert truth.seconds_per_submission > 0 and set(truth.reports) == {c.name for c in cases}
     assert errors(truth, truth) == {
         "mean_score_error": 0.0,
