@@ -179,6 +179,10 @@ class GLContext:
         # of the lab's shaders costs the same. Other drivers ignore the variable; set it to ""
         # to keep the passes.
         os.environ.setdefault("GALLIVM_PERF", "nopt")
+        # llvmpipe's rasterizer threads cost more to wake than a 256 px image of a few thousand
+        # triangles takes to draw (a grading on all six exercises: ~70 ms without them, ~85 ms
+        # with), and the worker pool already keeps every core busy.
+        os.environ.setdefault("LP_NUM_THREADS", "0")
         try:
             self._ctx = moderngl.create_standalone_context(require=330, backend=backend)
         except Exception as exc:  # moderngl raises plain Exception when EGL is missing
