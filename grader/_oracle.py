@@ -72,8 +72,18 @@ def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
     return [text for text, count in sorted(counts.items(), key=lambda kv: -kv[1]) if count > half]
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of 3-vectors. Written out, it sums in the order np.sum does, and is
+    several times faster than a reduction over an axis of 3."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _length(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(v, v))
+
+
 def _normalize(v: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=-1, keepdims=True)
+    length = _length(v)[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
         return v / length
 
@@ -89,16 +99,17 @@ def phong_terms(
     light_color: np.ndarray,
     ambient_light: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ambient(), Difus() and Especular() of the handout, vectorised; vectors are unit length."""
-    ambient = ambient_light * matamb
-    ndl = np.sum(n * l, axis=-1)
-    diffuse = np.where((ndl > 0)[:, None], light_color * matdiff * ndl[:, None], 0.0)
-    r = 2.0 * ndl[:, None] * n - l
-    rdv = np.sum(r * v, axis=-1)
+    """Ambient(), Difus() and Especular() of the handout, vectorised over the leading axes (one
+    row per sample, or a stack of such); vectors are unit length."""
+    ambient = np.broadcast_to(ambient_light * matamb, n.shape)
+    ndl = _dot(n, l)
+    diffuse = np.where((ndl > 0)[..., None], light_color * matdiff * ndl[..., None], 0.0)
+    r = 2.0 * ndl[..., None] * n - l
+    rdv = _dot(r, v)
     lit = (ndl >= 0) & (matshin != 0) & (rdv >= 0)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         shine = np.where(lit, np.power(np.where(lit, rdv, 1.0), matshin), 0.0)
-    specular = matspec * light_color * shine[:, None]
+    specular = matspec * light_color * shine[..., None]
     return ambient, diffuse, specular
 
 
@@ -127,7 +138,7 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
         return phong_terms(n_, l_, v_, *materials, s_, *lights)
 
     ambient, diffuse, specular = terms(n, l, v, shin)
-    rdv = np.sum((2.0 * np.sum(n * l, axis=-1)[:, None] * n - l) * v, axis=-1)
+    rdv = _dot(2.0 * _dot(n, l)[:, None] * n - l, v)
     with np.errstate(invalid="ignore", over="ignore"):
         unguarded = (
             np.where((rdv > 0) & (shin != 0), np.power(np.clip(rdv, 0, 1), shin), 0.0)[:, None]
@@ -135,27 +146,36 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
             * lights[0]
         )
     color = ambient + diffuse + specular
-    sensitivity = np.zeros(len(color))
-    for axis in range(3):
-        for sign in (-1.0, 1.0):
-            step = np.zeros(3)
-            step[axis] = sign * PERTURBATION
-            for perturbed in (
-                terms(_normalize(n + step), l, v, shin),
-                terms(n, _normalize(l + step), v, shin),
-                terms(n, l, _normalize(v + step), shin),
-            ):
-                change = np.abs(sum(perturbed) - color).max(axis=1)
-                sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
-    for factor in (1.0 - PERTURBATION, 1.0 + PERTURBATION):
-        change = np.abs(sum(terms(n, l, v, shin * factor)) - color).max(axis=1)
-        sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf))
+    # Every perturbation at once, as a stack: each of N, L and V moved along each axis both
+    # ways (18), then the shininess scaled both ways (2).
+    steps = np.concatenate([np.eye(3), -np.eye(3)])[:, None, :] * PERTURBATION  # (6, 1, 3)
+    count, shape = len(steps), (len(steps), *n.shape)
+    kept = {name: np.broadcast_to(vector, shape) for name, vector in (("n", n), ("l", l), ("v", v))}
+    stacked = {
+        name: np.concatenate(
+            [_normalize(vector + steps) if moved == name else kept[name] for moved in ("n", "l", "v")]
+            + [np.broadcast_to(vector, (2, *n.shape))]
+        )
+        for name, vector in (("n", n), ("l", l), ("v", v))
+    }
+    shininess = np.concatenate(
+        [
+            np.broadcast_to(shin, (3 * count, len(shin))),
+            [shin * (1.0 - PERTURBATION), shin * (1.0 + PERTURBATION)],
+        ]
+    )
+    moved = sum(terms(stacked["n"], stacked["l"], stacked["v"], shininess))
+    difference = np.abs(moved - color)
+    change = np.nan_to_num(
+        np.maximum(np.maximum(difference[..., 0], difference[..., 1]), difference[..., 2]), nan=np.inf
+    )
+    sensitivity = np.maximum(0.0, change.max(axis=0))
     # Where GLSL leaves the formula undefined (a zero-length normal, the light on the vertex, a
     # singular model matrix) there is nothing to judge: such samples are left out.
-    scale = 1.0 + np.linalg.norm(vert_sco[:, :3], axis=1)
+    scale = 1.0 + _length(vert_sco[:, :3])
     undefined = (
-        (np.linalg.norm(transformed, axis=1) < 1e-12)
-        | (np.linalg.norm(to_light, axis=1) < 1e-5 * scale)
+        (_length(transformed) < 1e-12)
+        | (_length(to_light) < 1e-5 * scale)
         | (abs(det) < 1e-12)
         | ~np.isfinite(color).all(axis=1)
     )
@@ -164,12 +184,12 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
         ambient=ambient,
         diffuse=diffuse,
         specular=specular,
-        n_dot_l=np.sum(n * l, axis=-1),
+        n_dot_l=_dot(n, l),
         unguarded_specular=np.nan_to_num(unguarded).max(axis=1),
         r_dot_v=rdv,
         shininess=shin,
-        normal_length=np.linalg.norm(transformed, axis=1),
-        light_distance=np.linalg.norm(to_light, axis=1),
+        normal_length=_length(transformed),
+        light_distance=_length(to_light),
         model_view_det=det,
         position=vertices @ (proj @ model_view).T,
         sensitivity=sensitivity,
