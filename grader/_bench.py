@@ -15,6 +15,7 @@ import io
 import json
 import os
 import pstats
+import random
 import statistics
 import time
 import tomllib
@@ -169,10 +170,28 @@ def _floor_pass(grader: Grader, cases: list[Case]) -> float:
     return (time.perf_counter() - started) / len(cases)
 
 
-def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES) -> float:
+def own_widget(rng: random.Random, widget: dict[str, Any]) -> dict[str, Any]:
+    """`widget` with a floor and wall material and key moves of a student's own choosing."""
+    step = round(rng.uniform(0.05, 0.5), 2)
+    return {
+        **widget,
+        "floor_wall_material": {
+            "amb": [round(rng.uniform(0, 0.3), 2) for _ in range(3)],
+            "diff": [round(rng.uniform(0, 1), 2) for _ in range(3)],
+            "spec": [round(rng.uniform(0, 1), 2) for _ in range(3)],
+            "shin": rng.choice([5, 10, 20, 50, 100]),
+        },
+        "key_moves": {"K": [-step, 0, 0], "L": [step, 0, 0]},
+    }
+
+
+def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES, own_widgets: bool = False) -> float:
     """Wall time per shader of one batch through the warm worker pool: the corpus `passes`
-    times over, every source new, as a class of that many students."""
+    times over, every source new, as a class of that many students. With `own_widgets`, each
+    student has chosen their own floor material and key moves, so that the variants of
+    exercises 3-6 and their reference side are new for every one."""
     settings = Settings()
+    rng = random.Random(settings.seed)
     with WorkerPool(settings, jobs=jobs) as pool:
         warm = [
             pool.submit(GradeJob(_fresh(cases[0].source), cases[0].exercises, cases[0].widget))
@@ -182,7 +201,11 @@ def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES) -> float:
             future.result()
         started = time.perf_counter()
         futures = [
-            pool.submit(GradeJob(_fresh(c.source), c.exercises, c.widget))
+            pool.submit(
+                GradeJob(
+                    _fresh(c.source), c.exercises, own_widget(rng, c.widget) if own_widgets else c.widget
+                )
+            )
             for _ in range(passes)
             for c in cases
         ]
@@ -220,6 +243,10 @@ def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], 
         pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(12)
     for jobs in sorted({1, os.cpu_count() or 1}):
         results[f"batch_jobs{jobs}_s_per_shader"] = batch_seconds(cases, jobs, passes)
+    jobs = os.cpu_count() or 1
+    results[f"batch_own_widgets_jobs{jobs}_s_per_shader"] = batch_seconds(
+        cases, jobs, passes, own_widgets=True
+    )
     return results, out.getvalue()
 
 
@@ -284,9 +311,10 @@ def run_bench(out: Path, quick: bool = False) -> str:
     ]
     for key, value in measured.items():
         if key.startswith("batch_"):
-            workers = key.removeprefix("batch_jobs").removesuffix("_s_per_shader")
+            workers = key.removesuffix("_s_per_shader").rpartition("jobs")[2]
+            own = ", each student with their own widget values" if "own_widgets" in key else ""
             lines.append(
-                f"| batch through {workers} warm worker(s), {passes}x the corpus, wall time per shader "
+                f"| batch through {workers} warm worker(s), {passes}x the corpus{own}, wall time per shader "
                 f"| {value * 1000:.0f} ms = {value / floor:.2f}x the floor | <= 1.5x (stretch 1.2x) |"
             )
     lines.append(
