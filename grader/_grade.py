@@ -235,6 +235,13 @@ class Grader:
         widget = Widget(floor_wall_material=blue)
         for number, exercise in self.exercises.items():
             self.grade(Source(exercise.reference_source, f"ex{number}.vert"), [number], widget)
+            # Naming a mistake draws the known mistakes' programs: each pays the driver's compile
+            # at its first draw (~15 ms, 70 programs), here rather than in a student's grading.
+            state = self.states(exercise, widget, self.settings.seed)[0]
+            for mistake in self.mistakes:
+                source = mistake.source_for(exercise)
+                if source is not None:
+                    self.known_outputs(source, state, "figure")
 
     # ---- grading -----------------------------------------------------------------------------
 

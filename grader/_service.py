@@ -72,7 +72,7 @@ class ServiceSettings:
     """Grading worker processes; one per core when None."""
     queue_size: int = 32
     """Students' gradings waiting or running at once; past it the service answers 503."""
-    max_tasks: int = 200
+    max_tasks: int = 1000
     """Jobs a worker runs before it is replaced by a fresh one."""
     kill_grace_s: float = KILL_GRACE_S
     zip_limits: ZipLimits = field(default_factory=ZipLimits)

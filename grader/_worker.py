@@ -97,7 +97,7 @@ class WorkerPool:
         self,
         settings: Settings,
         jobs: int | None = None,
-        max_tasks: int = 200,
+        max_tasks: int = 1000,
         kill_grace_s: float = KILL_GRACE_S,
         warm: bool = True,
     ) -> None:
