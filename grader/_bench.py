@@ -280,6 +280,9 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 def run_bench(out: Path, quick: bool = False) -> str:
     cases = load_cases(12 if quick else None)
     passes = 1 if quick else PASSES
+    # The targets first: the sweep leaves a large heap of reports behind, which slows what runs
+    # after it (the garbage collector walks it).
+    measured, profile = targets(cases, passes)
     truth, *runs = run_configurations(
         [("ground truth (512 px, MSAA 4x, variants x3)", GROUND_TRUTH), *configurations(quick)], cases, passes
     )
@@ -287,7 +290,6 @@ def run_bench(out: Path, quick: bool = False) -> str:
     for run in runs:
         rows.append({"label": run.label, "ms": 1000 * run.seconds_per_submission, **errors(run, truth)})
     rows.append({"label": truth.label, "ms": 1000 * truth.seconds_per_submission, **errors(truth, truth)})
-    measured, profile = targets(cases, passes)
     out.mkdir(parents=True, exist_ok=True)
     plot(rows, out / "bench.png")
     (out / "bench.json").write_text(json.dumps({"rows": rows, "targets": measured}, indent=2) + "\n")
