@@ -257,12 +257,15 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     figure, axis = plt.subplots(figsize=(10, 5), dpi=110)
-    markers = "osD^vP*Xhp<>"
+    markers = "osD^vP*Xhp<>dH8"
     for i, row in enumerate(rows):
+        default = row["label"].startswith("default")
         axis.scatter(
             row["ms"],
             row["mean_score_error"],
-            s=45,
+            s=110 if default else 45,
+            edgecolors="black" if default else "none",
+            zorder=3 if default else 2,
             marker=markers[i % len(markers)],
             label=f"{row['label']} ({row['ms']:.0f} ms, {row['mean_score_error']:.3f})",
         )

@@ -61,16 +61,27 @@ class SampleCompare:
     left_out: int  # selected samples too unstable to judge
 
 
+@dataclass(frozen=True)
+class Selection:
+    """The samples a check judges in one draw, kept with the lighting they come from."""
+
+    index: np.ndarray  # (k,) the samples, selected and stable
+    tolerance: np.ndarray  # (k,) float32, each one's slack
+    left_out: int  # drawn vertices selected but too unstable to judge
+    weight: int  # drawn vertices the judged samples stand for
+
+
 def full_tolerance(lighting: Lighting) -> np.ndarray:
     """Every vertex's tolerance, kept with the lighting it comes from."""
     found = lighting.selections.get("*")
     if found is None:
-        found = (np.arange(len(lighting.sensitivity)), color_tolerance(lighting).astype(np.float32), 0)
+        index = np.arange(len(lighting.sensitivity))
+        found = Selection(index, color_tolerance(lighting).astype(np.float32), 0, int(lighting.weight.sum()))
         lighting.selections["*"] = found
-    return found[1]
+    return found.tolerance
 
 
-def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, int]:
+def selection(lighting: Lighting, where: str) -> Selection:
     """The samples a check judges (selected and stable), their tolerance, and how many drawn
     vertices were left out as unstable."""
     found = lighting.selections.get(where)
@@ -79,7 +90,8 @@ def selection(lighting: Lighting, where: str) -> tuple[np.ndarray, np.ndarray, i
         stable = stable_mask(lighting)
         index = np.flatnonzero(selected & stable)
         tolerance = color_tolerance(lighting)[index].astype(np.float32)
-        found = (index, tolerance, int(lighting.weight[selected & ~stable].sum()))
+        left_out = int(lighting.weight[selected & ~stable].sum())
+        found = Selection(index, tolerance, left_out, int(lighting.weight[index].sum()))
         lighting.selections[where] = found
     return found
 
@@ -107,9 +119,10 @@ def colors_agree(a: np.ndarray, b: np.ndarray, tolerance: np.ndarray) -> np.ndar
 def compare_colors(
     student: np.ndarray, reference: np.ndarray, lighting: Lighting, where: str
 ) -> SampleCompare:
-    index, tolerance, left_out = selection(lighting, where)
+    chosen = selection(lighting, where)
+    index, left_out = chosen.index, chosen.left_out
     error = _color_error(student[index], reference[index])
-    ok = error <= tolerance  # NaN compares False
+    ok = error <= chosen.tolerance  # NaN compares False
     if not ok.all():
         error = np.nan_to_num(error, nan=np.inf)
     return SampleCompare(ok, error, index, left_out)

@@ -110,6 +110,8 @@ class _Differences:
     reference: tuple[np.ndarray, np.ndarray]
     color_error: np.ndarray  # (n,), inf where the student wrote NaN
     positions: SampleCompare
+    colors_equal: bool  # every colour within half an 8-bit step: every selection agrees
+    positions_agree: bool
 
 
 @dataclass
@@ -502,7 +504,10 @@ class Grader:
             student = self._student_capture(run, state, obj, deadline)
             reference = self.known_outputs(exercise.reference_source, state, obj)
             positions = compare_positions(student[1], reference[1])
-            found = _Differences(student, reference, color_errors(student[0], reference[0]), positions)
+            errors = color_errors(student[0], reference[0])
+            found = _Differences(
+                student, reference, errors, positions, not errors.any(), bool(positions.ok.all())
+            )
             run.submission.differences[key] = found
         return found
 
@@ -524,12 +529,18 @@ class Grader:
                 weight = self.scene.weights(obj)
                 found = self._differences(exercise, run, state, obj, deadline)
                 if position:
+                    if found.positions_agree:  # the usual case, counted without per-sample work
+                        ok, total = ok + int(weight.sum()), total + int(weight.sum())
+                        continue
                     index, good, error = found.positions.index, found.positions.ok, found.positions.error
                 else:
-                    index, tolerance, skipped = selection(self.lighting(state, obj), check.where)
-                    error = found.color_error[index]
-                    good = error <= tolerance
-                    left_out += skipped
+                    chosen = selection(self.lighting(state, obj), check.where)
+                    left_out += chosen.left_out
+                    if found.colors_equal:
+                        ok, total = ok + chosen.weight, total + chosen.weight
+                        continue
+                    index, error = chosen.index, found.color_error[chosen.index]
+                    good = error <= chosen.tolerance
                 counted = weight[index]
                 ok += int(counted[good].sum())
                 total += int(counted.sum())

@@ -9,6 +9,7 @@ it needs (or is left out when it sits on a branch of the formula).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -36,11 +37,9 @@ class Lighting:
     position: np.ndarray  # (n, 4) clip coordinates
     sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
     weight: np.ndarray  # (n,) how many drawn vertices each sample stands for
-    selections: dict[str, tuple[np.ndarray, np.ndarray, int]] = field(
-        default_factory=dict, compare=False, repr=False
-    )
-    """Per sample selector: (judged vertex indices, their tolerance, samples left out), kept
-    because the same reference lighting is compared with every submission."""
+    selections: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    """Per sample selector, its `Selection` (of _compare), kept because the same reference
+    lighting is compared with every submission."""
 
     @property
     def color(self) -> np.ndarray:
