@@ -10,7 +10,7 @@ from typing import Any
 
 from grader import Settings
 from grader._batch import StudentResult, plan_student
-from grader._jobs import DONE, QUEUED, BatchRunner, JobStore
+from grader._jobs import DONE, QUEUED, BatchRunner, JobStatus, JobStore
 from grader._report import CompileResult, ExerciseResult, Report
 from grader._worker import GradeJob
 
@@ -41,6 +41,18 @@ class InstantPool:
         return future.result()
 
 
+def run_until_done(store: JobStore, job_id: str, pool: InstantPool, in_flight: int) -> JobStatus:
+    runner = BatchRunner(store, pool, EXERCISES, in_flight=in_flight)
+    runner.start()
+    deadline = time.monotonic() + 20
+    while (status := store.status(job_id)) is not None and status.state != DONE:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner.stop()
+    assert status is not None
+    return status
+
+
 def test_a_new_store_on_the_same_database_resumes_where_the_last_stopped(tmp_path):
     url = f"sqlite:///{tmp_path / 'jobs.db'}"
     students = [plan_student(name, {"ex1.vert": SHADER}, EXERCISES, 1024) for name in ("ana", "bob", "cid")]
@@ -56,13 +68,7 @@ def test_a_new_store_on_the_same_database_resumes_where_the_last_stopped(tmp_pat
     assert store.unfinished() == [job_id]
     assert [(p, w.student) for p, w in store.pending(job_id)] == [(1, "bob"), (2, "cid")]
     pool = InstantPool()
-    runner = BatchRunner(store, pool, EXERCISES, in_flight=1)
-    runner.start()
-    deadline = time.monotonic() + 10
-    while (status := store.status(job_id)) is not None and status.state != DONE:
-        assert time.monotonic() < deadline
-        time.sleep(0.02)
-    runner.stop()
+    status = run_until_done(store, job_id, pool, in_flight=1)
     # bob's and cid's shaders are byte-identical: graded once, both get the report
     assert [j.source.name for j in pool.jobs] == ["ex1.vert"] and pool.jobs[0].seed == 5
     results = store.results(job_id)
@@ -108,13 +114,7 @@ def test_the_runner_keeps_at_most_its_share_of_gradings_in_the_pool(tmp_path):
     store = JobStore(f"sqlite:///{tmp_path / 'jobs.db'}")
     job_id = store.create(students, EXERCISES, seed=1)
     pool = SlowPool()
-    runner = BatchRunner(store, pool, EXERCISES, in_flight=3)
-    runner.start()
-    deadline = time.monotonic() + 20
-    while (status := store.status(job_id)) is not None and status.state != DONE:
-        assert time.monotonic() < deadline
-        time.sleep(0.02)
-    runner.stop()
+    run_until_done(store, job_id, pool, in_flight=3)
     assert len(pool.jobs) == 6 * 2 + 6 and len(store.results(job_id)) == 7
     # Three at most, or one student's six files on their own.
     assert all(count <= 3 for text, count in pool.seen if "six" not in text)
