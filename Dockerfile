@@ -35,7 +35,7 @@ COPY scenes scenes
 COPY reference_shaders reference_shaders
 COPY examples examples
 COPY tests/golden tests/golden
-RUN bash scripts/setup.sh \
+RUN bash scripts/setup.sh --runtime \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin grader \
     && mkdir -p /app/.cache /var/lib/grader \

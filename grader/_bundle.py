@@ -48,7 +48,7 @@ if ! python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; 
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends python3.11 python3.11-venv
     [ -x .venv/bin/python ] || python3.11 -m venv .venv
 fi
-bash scripts/setup.sh
+bash scripts/setup.sh --runtime
 """
 
 RUN_AUTOGRADER = """#!/usr/bin/env bash

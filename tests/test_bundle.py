@@ -38,7 +38,8 @@ def test_bundle_holds_the_scripts_and_the_grader(bundle):
     assert not [n for n in infos if "__pycache__" in n or n.endswith(".pyc")]
     for name in ("setup.sh", "run_autograder"):
         assert stat.S_IMODE(infos[name].external_attr >> 16) == 0o755
-    assert "bash scripts/setup.sh" in setup  # the README's set-up: Mesa's EGL and the package
+    # The README's set-up (Mesa's EGL and the package), without the test tools.
+    assert "bash scripts/setup.sh --runtime" in setup
     assert 'GRADER_SEED="${GRADER_SEED:-4242}"' in run
     assert 'root="${GRADER_AUTOGRADER_ROOT:-/autograder}"' in run  # a test can move the root
     for script in (setup, run):
@@ -128,7 +129,7 @@ def test_dockerfile_builds_from_debian_slim_with_the_readme_setup():
     steps = instructions()
     assert steps[0][0] == "FROM" and steps[0][1] in ("python:3.11-slim-bookworm", "debian:bookworm-slim")
     runs = " ".join(rest for keyword, rest in steps if keyword == "RUN")
-    assert "bash scripts/setup.sh" in runs
+    assert "bash scripts/setup.sh --runtime" in runs
     copied = [rest.split()[0] for keyword, rest in steps if keyword == "COPY"]
     for source in copied:
         assert (ROOT / source).exists(), f"COPY {source}: not in the repository"
