@@ -317,10 +317,12 @@ def run_bench(out: Path, quick: bool = False) -> str:
     for key, value in measured.items():
         if key.startswith("batch_"):
             workers = key.removesuffix("_s_per_shader").rpartition("jobs")[2]
-            own = ", each student with their own widget values" if "own_widgets" in key else ""
+            own = "own_widgets" in key
             lines.append(
-                f"| batch through {workers} warm worker(s), {passes}x the corpus{own}, wall time per shader "
-                f"| {value * 1000:.0f} ms = {value / floor:.2f}x the floor | <= 1.5x (stretch 1.2x) |"
+                f"| batch through {workers} warm worker(s), {passes}x the corpus"
+                f"{', each student with their own widget values' if own else ''}, wall time per shader "
+                f"| {value * 1000:.0f} ms = {value / floor:.2f}x the floor "
+                f"| {'(not a target)' if own else '<= 1.5x (stretch 1.2x)'} |"
             )
     lines.append(
         "| one shader, all six exercises, warm (median) "

@@ -58,10 +58,10 @@ class SampleCompare:
     ok: np.ndarray  # (k,) bool, over the selected samples
     error: np.ndarray  # (k,) float, inf where the student wrote NaN/Inf
     index: np.ndarray  # (k,) vertex indices of the selected samples
-    left_out: int  # selected samples too unstable to judge
+    left_out: int  # drawn vertices selected but too unstable to judge
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Selection:
     """The samples a check judges in one draw, kept with the lighting they come from."""
 

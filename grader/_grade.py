@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Sequence
@@ -55,8 +56,15 @@ from ._settings import Settings
 from ._source import Source, explain_build_error, interface_findings
 from ._widget import Widget
 
+logger = logging.getLogger(__name__)
+
 # Stands for "any floor/wall material" in the canonical state of Patricio's draw.
 _ANY_MATERIAL = Material("any", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+VERTEX_ID_DEPENDENT = (
+    "The shader reads gl_VertexID and gives the copies of one vertex (a corner shared by several "
+    "triangles) different colours or positions: lighting depends on a vertex's attributes, not "
+    "on its index. It was graded on each vertex's first copy."
+)
 OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized"
 # A named mistake must match the student's outputs on this fraction of the failing samples,
 # over the draws with the most of them.
@@ -126,6 +134,8 @@ class _Submission:
     differences: dict[Hashable, _Differences] = field(default_factory=dict)
     fastest_figure_s: float = float("inf")
     """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
+    copies_differ: bool = False
+    """Drawn whole (it reads gl_VertexID), the shader gave copies of one vertex different outputs."""
 
 
 @dataclass
@@ -161,6 +171,7 @@ class Grader:
         self._states: _LRU = _LRU()
         self._fastest_reference_s = float("inf")
         self._results: _LRU = _LRU()
+        self._broken: set[tuple[str, int]] = set()  # (mistake, exercise) whose shader fails
 
     @property
     def gl(self) -> GLContext:
@@ -238,12 +249,30 @@ class Grader:
         for number, exercise in self.exercises.items():
             self.grade(Source(exercise.reference_source, f"ex{number}.vert"), [number], widget)
             # Naming a mistake draws the known mistakes' programs: each pays the driver's compile
-            # at its first draw (~15 ms, 70 programs), here rather than in a student's grading.
+            # at its first draw (~15 ms, ~110 programs), here rather than in a student's grading.
             state = self.states(exercise, widget, self.settings.seed)[0]
             for mistake in self.mistakes:
-                source = mistake.source_for(exercise)
+                source = self._mistake_source(mistake, exercise)
                 if source is not None:
-                    self.known_outputs(source, state, "figure")
+                    try:
+                        self.known_outputs(source, state, "figure")
+                    except ShaderBuildError as error:
+                        self._broken_mistake(mistake, exercise, error)
+
+    def _mistake_source(self, mistake: Mistake, exercise: Exercise) -> str | None:
+        """The known mistake's shader for `exercise`; None where it does not apply, or where a
+        course's mistakes file gives one that cannot be read or built (said once in the log)."""
+        if (mistake.id, exercise.number) in self._broken:
+            return None
+        try:
+            return mistake.source_for(exercise)
+        except OSError as error:
+            self._broken_mistake(mistake, exercise, error)
+            return None
+
+    def _broken_mistake(self, mistake: Mistake, exercise: Exercise, error: Exception) -> None:
+        self._broken.add((mistake.id, exercise.number))
+        logger.error("known mistake %r cannot be used on exercise %d: %s", mistake.id, exercise.number, error)
 
     # ---- grading -----------------------------------------------------------------------------
 
@@ -324,6 +353,8 @@ class Grader:
                 results.append(result)
                 findings.extend(self._non_finite_findings(exercise, run))
                 pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
+            if submission.copies_differ:
+                findings.append(Finding("vertex_id", VERTEX_ID_DEPENDENT))
         except GradingTimeout as stop:
             status = STATUS_TIMEOUT
             limit = self.settings.time_limit_s
@@ -424,23 +455,27 @@ class Grader:
             draw = make_draw(
                 run.program.interface, self.scene, state, drawn, run.lights, run.space, distinct=not whole
             )
-            colors, positions, elapsed = self._timed_capture(run.program, draw)
-            if elapsed > self.settings.slow_draw_s:
+            first = not run.submission.outputs
+            colors, positions, elapsed, cpu = self._timed_capture(run.program, draw)
+            if first and self._too_slow(elapsed, cpu) and time.perf_counter() < deadline:
                 # The program's first draw pays the driver's compile; a second one tells that
                 # from a loop.
-                colors, positions, elapsed = self._timed_capture(run.program, draw)
+                colors, positions, elapsed, cpu = self._timed_capture(run.program, draw)
             if whole:
-                samples = self.scene.samples(drawn).rows
-                colors, positions = colors[samples], positions[samples]
+                samples = self.scene.samples(drawn)
+                copies_agree = np.array_equal(colors, colors[samples.rows][samples.of_row], equal_nan=True)
+                if not copies_agree:
+                    run.submission.copies_differ = True
+                colors, positions = colors[samples.rows], positions[samples.rows]
             if drawn == "figure":
                 run.submission.fastest_figure_s = min(run.submission.fastest_figure_s, elapsed)
-            if elapsed > self.settings.slow_draw_s:
+            if self._too_slow(elapsed, cpu):
                 # A draw the reference makes in a fraction of a millisecond: a loop the driver
                 # cut short (or one that ends too late). The rest would only take the worker longer.
                 reference = (
                     f"the reference takes {1000 * self._fastest_reference_s:.1f} ms"
                     if self._fastest_reference_s < float("inf")
-                    else "the reference takes about a millisecond"
+                    else "the reference takes well under a millisecond"
                 )
                 raise GradingTimeout(
                     f"Grading stopped: one draw of the scene took {elapsed:.2f} s, where {reference}. "
@@ -456,10 +491,17 @@ class Grader:
             run.non_finite[(obj, state.label)] = state
         return found[0][rows], found[1][rows]
 
-    def _timed_capture(self, program: Program, draw: Draw) -> tuple[np.ndarray, np.ndarray, float]:
-        started = time.perf_counter()
+    def _timed_capture(self, program: Program, draw: Draw) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """A capture, its wall time and the CPU time of this thread."""
+        started, cpu = time.perf_counter(), time.thread_time()
         colors, positions = self.gl.capture(program, draw)
-        return colors, positions, time.perf_counter() - started
+        return colors, positions, time.perf_counter() - started, time.thread_time() - cpu
+
+    def _too_slow(self, elapsed: float, cpu: float) -> bool:
+        # The CPU time as well: a draw held up by the machine (another process, a container's
+        # CPU quota) is not the shader's doing. llvmpipe shades in this thread; a GPU driver
+        # that sleeps while it waits is left to the time limit.
+        return elapsed > self.settings.slow_draw_s and cpu > self.settings.slow_draw_s / 2
 
     def _evaluate(
         self, exercise: Exercise, states: list[HostState], run: _Run, widget: Widget, deadline: float
@@ -647,13 +689,17 @@ class Grader:
         for mistake in self.mistakes:
             if time.perf_counter() > deadline:
                 break
-            source = mistake.source_for(exercise)
+            source = self._mistake_source(mistake, exercise)
             if source is None:
                 continue
             agree = total = 0
             for state, obj, quantity, index in evidence:
                 student = self._student_capture(run, state, obj, deadline)
-                theirs = self.known_outputs(source, state, obj)
+                try:
+                    theirs = self.known_outputs(source, state, obj)
+                except ShaderBuildError as error:
+                    self._broken_mistake(mistake, exercise, error)
+                    break
                 if quantity == "position":
                     ok = compare_positions(student[1][index], theirs[1][index]).ok
                 else:

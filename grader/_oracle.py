@@ -9,11 +9,14 @@ it needs (or is left out when it sits on a branch of the formula).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._scene import HostState, Scene, mat_to_numpy
+
+if TYPE_CHECKING:  # _compare imports this module
+    from ._compare import Selection
 
 # Perturbation of unit vectors and relative perturbation of the shininess used to measure
 # sensitivity: ~100x the float32 differences seen between correct rewrites (~1e-6).
@@ -37,7 +40,7 @@ class Lighting:
     position: np.ndarray  # (n, 4) clip coordinates
     sensitivity: np.ndarray  # (n,) largest colour change under the perturbations
     weight: np.ndarray  # (n,) how many drawn vertices each sample stands for
-    selections: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    selections: dict[str, Selection] = field(default_factory=dict, compare=False, repr=False)
     """Per sample selector, its `Selection` (of _compare), kept because the same reference
     lighting is compared with every submission."""
 
@@ -69,6 +72,18 @@ def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
     counts = {text: int(weight[mask].sum()) for text, mask in causes.items()}
     half = int(weight.sum()) // 2
     return [text for text, count in sorted(counts.items(), key=lambda kv: -kv[1]) if count > half]
+
+
+# dot(N, L) or dot(R, V) this close to 0: the sample sits on a branch of the formula.
+ON_BRANCH = 1e-6
+
+
+def branch_slack(lighting: Lighting) -> np.ndarray:
+    """How far float32 may stray from this model at each sample: where dot(N, L) or dot(R, V)
+    sits on 0 within ON_BRANCH, a shader and the model can take different sides of a guard, by
+    as much as the sample's sensitivity; elsewhere, nothing."""
+    on_branch = (np.abs(lighting.n_dot_l) < ON_BRANCH) | (np.abs(lighting.r_dot_v) < ON_BRANCH)
+    return np.where(on_branch, lighting.sensitivity, 0.0)
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -32,6 +32,11 @@ class Samples:
 
     rows: np.ndarray  # (k,) the drawn row of each distinct vertex, its first, in drawn order
     weight: np.ndarray  # (k,) int, how many drawn vertices it stands for
+    of_row: np.ndarray  # (n,) the sample each drawn vertex is a copy of
+
+    def __post_init__(self) -> None:
+        for array in (self.rows, self.weight, self.of_row):
+            array.flags.writeable = False  # shared by every capture and Lighting
 
     @classmethod
     def distinct(cls, *columns: np.ndarray) -> Samples:
@@ -39,13 +44,18 @@ class Samples:
         raw = np.hstack(
             [np.ascontiguousarray(c, dtype=np.float32).reshape(len(c), -1).view(np.uint32) for c in columns]
         )
-        _, first, counts = np.unique(raw, axis=0, return_index=True, return_counts=True)
+        _, first, inverse, counts = np.unique(
+            raw, axis=0, return_index=True, return_inverse=True, return_counts=True
+        )
         order = np.argsort(first)
-        return cls(rows=first[order], weight=counts[order])
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        return cls(rows=first[order], weight=counts[order], of_row=rank[inverse.reshape(-1)])
 
     @classmethod
     def every(cls, count: int) -> Samples:
-        return cls(rows=np.arange(count), weight=np.ones(count, dtype=np.int64))
+        rows = np.arange(count)
+        return cls(rows=rows, weight=np.ones(count, dtype=np.int64), of_row=rows.copy())
 
 
 def material_from(table: dict[str, Any], name: str) -> Material:
@@ -169,8 +179,10 @@ class Scene:
             if obj == "figure":
                 figure = self.figure
                 found = Samples.distinct(figure.positions, figure.normals, figure.material_index)
-            else:
+            elif obj == "room":
                 found = Samples.every(len(self.floor_positions) + len(self.wall_positions))
+            else:
+                raise ValueError(f"{obj!r} is not drawn on its own; its draw is {self.part(obj)[0]!r}")
             self._samples[obj] = found
         return found
 

@@ -39,6 +39,7 @@ from ._grade import Grader
 from ._host import find_light_uniforms, make_draw
 from ._images import to_png
 from ._mistakes import Mistake
+from ._oracle import branch_slack
 from ._report import STATUS_GRADED, Report
 from ._scene import OBJECTS
 from ._settings import PROJECT_ROOT
@@ -245,8 +246,8 @@ def compare_golden(image: np.ndarray, golden: np.ndarray) -> tuple[str, str, dic
 
 def oracle_agreement(grader: Grader, exercise: Exercise, widget: Widget, seed: int) -> dict[str, Any]:
     """Largest |oracle colour - reference shader's colour| over every variant state and object,
-    beyond each sample's own sensitivity: where the formula branches (dot(N, L) within 1e-8 of
-    0), float32 and float64 may take different sides, by as much as the sensitivity measures."""
+    less `branch_slack`: where the formula branches (dot(N, L) or dot(R, V) on 0), float32 and
+    float64 may take different sides, by as much as the sample's sensitivity measures."""
     program = grader.gl.compile(exercise.reference_source)
     lights = find_light_uniforms(program.interface, grader.scene)
     states = grader.states(exercise, widget, seed)
@@ -266,7 +267,7 @@ def oracle_agreement(grader: Grader, exercise: Exercise, widget: Widget, seed: i
             if not defined.any():
                 continue
             error = np.abs(lighting.color[defined] - colors[defined]).max(axis=1)
-            error = np.where(np.isfinite(error), error, np.inf) - lighting.sensitivity[defined]
+            error = np.where(np.isfinite(error), error, np.inf) - branch_slack(lighting)[defined]
             i = int(np.argmax(error))
             if error[i] > worst:
                 worst = float(error[i])
@@ -378,7 +379,7 @@ def run_selftest(
         agreement = oracle_agreement(grader, exercise, widget, seed)
         ok = agreement["max_error"] < ORACLE_TOLERANCE
         message = (
-            f"max |oracle - GL| beyond the sample's sensitivity = {agreement['max_error']:.2g} "
+            f"max |oracle - GL| (less a branch's slack) = {agreement['max_error']:.2g} "
             f"over {agreement['vertices']} vertices "
             f"({agreement['left_out']} on a branch left out)"
         )

@@ -16,6 +16,7 @@ import hmac
 import json
 import math
 import os
+import threading
 import time
 from collections.abc import AsyncIterator, Callable, Mapping
 from concurrent.futures import Future
@@ -247,7 +248,8 @@ class _BodyLimit:
 
 class _Service:
     """The state a running app keeps: the pool, the store, the runner, and the count of
-    students' gradings waiting or running (touched only from the event loop)."""
+    students' gradings waiting or running in the pool (under a lock: a grading's end is counted on
+    the pool's thread)."""
 
     def __init__(self, settings: ServiceSettings, pool: Pool | None) -> None:
         self.settings = settings
@@ -260,6 +262,7 @@ class _Service:
         self.store: JobStore | None = None
         self.runner: BatchRunner | None = None
         self.in_flight = 0
+        self._count = threading.Lock()
         self.average_s = 1.0
         self._templates = Environment(
             loader=FileSystemLoader(_TEMPLATES), autoescape=select_autoescape(["html"])
@@ -307,23 +310,19 @@ class _Service:
             )
         started = time.perf_counter()
         future = self.pool.submit(job)
-        self.in_flight += 1
-        loop = asyncio.get_running_loop()
-
-        def ended(_: Future[Any]) -> None:
-            # Counted until the worker is done, not until the client stops waiting: a client
-            # that disconnects leaves its job running (its report is kept for a retry).
-            with suppress(RuntimeError):  # the loop closed: the service stopped meanwhile
-                loop.call_soon_threadsafe(self._job_ended)
-
-        future.add_done_callback(ended)
+        with self._count:
+            self.in_flight += 1
+        # Counted until the worker is done, not until the client stops waiting: a client that
+        # disconnects leaves its job running (its report is kept for a retry).
+        future.add_done_callback(self._job_ended)
         await _finished(future)
         report = self.pool.result(job, future)
         self.average_s = 0.8 * self.average_s + 0.2 * (time.perf_counter() - started)
         return report
 
-    def _job_ended(self) -> None:
-        self.in_flight -= 1
+    def _job_ended(self, _: Future[Any]) -> None:
+        with self._count:  # called on the pool's thread
+            self.in_flight -= 1
 
     def check_token(self, credentials: HTTPAuthorizationCredentials | None) -> None:
         token = self.settings.token

@@ -24,9 +24,10 @@ class Settings:
     time_limit_s: float = 20.0
     """Wall-clock limit of one grading; past it the result is a timeout."""
     slow_draw_s: float = 0.1
-    """A draw slower than this, twice (the first pays the driver's compile), stops the grading
-    as a timeout at once instead of at the time limit. The reference's draw of Patricio takes
-    ~0.2 ms on llvmpipe; grading makes 20-80 of them."""
+    """A draw slower than this that also keeps the grading's thread busy for half as long (not a
+    machine's pause) stops the grading as a timeout at once instead of at the time limit; the
+    program's first draw, which pays the driver's compile, is tried twice. The reference's draw
+    of Patricio takes ~0.15 ms on llvmpipe; a grading makes 20-150 of them."""
     max_source_bytes: int = 256 * 1024
     worker_memory_mb: int | None = 4096
     """Address-space limit of each grading worker (RLIMIT_AS); None for none."""

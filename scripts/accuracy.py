@@ -20,6 +20,7 @@ import numpy as np
 from grader import Grader, Settings, decode_source, parse_widget
 from grader._compare import UNSTABLE
 from grader._mutants import CORRECT_WIDGET, run_mutants
+from grader._oracle import branch_slack
 from grader._scene import OBJECTS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def oracle_agreement(grader: Grader) -> list[str]:
     rows = [
         "| exercise | variants | vertices compared | max colour difference "
-        "| max beyond the sample's sensitivity | max position difference |",
+        "| max off a branch's slack | max position difference |",
         "|---|---|---|---|---|---|",
     ]
     widget = parse_widget(CORRECT_WIDGET)
@@ -43,7 +44,8 @@ def oracle_agreement(grader: Grader) -> list[str]:
                 defined = np.isfinite(lighting.sensitivity)
                 difference = np.abs(colours - lighting.color).max(axis=1)[defined]
                 worst_colour = max(worst_colour, float(difference.max()))
-                worst_beyond = max(worst_beyond, float((difference - lighting.sensitivity[defined]).max()))
+                beyond = difference - branch_slack(lighting)[defined]
+                worst_beyond = max(worst_beyond, float(beyond.max()))
                 scale = 1.0 + np.abs(lighting.position[:, 3:])
                 worst_position = max(
                     worst_position, float((np.abs(positions - lighting.position) / scale).max())
@@ -139,12 +141,12 @@ of every exercise, over Patricio, the floor and the wall (vertices where the for
 
 {chr(10).join(agreement)}
 
-Position differences are relative to 1 + |w|. Where the formula branches (dot(N, L) within
-1e-8 of 0 under a grazing light), float32 and float64 can take different sides of the
-`dot(N, L) < 0` guard: the colour then differs by as much as the sample's sensitivity (how far
-its colour moves under perturbations of 1e-4), which is also the slack the grader gives it.
-`tests/test_accuracy.py` and `grader selftest` require the difference beyond the sensitivity to
-be under 1e-4.
+Position differences are relative to 1 + |w|. Where the formula branches (dot(N, L) or
+dot(R, V) within 1e-6 of 0, e.g. a grazing light), float32 and float64 can take different sides
+of a guard: the colour then differs by as much as the sample's sensitivity (how far its colour
+moves under perturbations of 1e-4), which is also the slack the grader gives it. The column
+"max off a branch's slack" takes that sensitivity off at such samples only (`branch_slack` in
+`grader/_oracle.py`); `tests/test_accuracy.py` and `grader selftest` require it under 1e-4.
 
 ## Mutation score
 

@@ -9,6 +9,7 @@ import pytest
 from conftest import grade_text, reference
 from grader import parse_widget
 from grader._mutants import CORRECT_WIDGET, derive_mutants, run_mutants
+from grader._oracle import branch_slack
 from grader._scene import OBJECTS
 
 
@@ -21,9 +22,9 @@ def test_reference_shaders_agree_with_the_oracle(grader, number):
             colors, positions = grader.known_outputs(exercise.reference_source, state, obj)
             lighting = grader.lighting(state, obj)
             defined = np.isfinite(lighting.color).all(axis=1)
-            # Where the formula branches (a grazing light), float32 and float64 may take different
-            # sides: by as much as the sample's sensitivity says, and no more.
-            beyond = np.abs(colors - lighting.color).max(axis=1) - lighting.sensitivity
+            # On a branch of the formula (dot(N, L) or dot(R, V) within 1e-6 of 0), float32 and
+            # float64 may take different sides: by as much as the sample's sensitivity says.
+            beyond = np.abs(colors - lighting.color).max(axis=1) - branch_slack(lighting)
             worst_color = max(worst_color, float(beyond[defined].max()))
             scale = 1.0 + np.abs(lighting.position[:, 3:])
             worst_position = max(worst_position, float((np.abs(positions - lighting.position) / scale).max()))

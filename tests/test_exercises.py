@@ -90,3 +90,16 @@ def test_broken_exercise_files_say_why(tmp_path, edit, words):
     path.write_text(path.read_text().replace(*edit, 1))
     with pytest.raises(SceneError, match=words):
         load_exercises(scenes, ROOT / "reference_shaders")
+
+
+@pytest.mark.parametrize("scale", [0.17, 0.5, 2.0])
+def test_variant_scale_multiplies_counts_and_keeps_a_fixed_state_single(scale):
+    exercise = EXERCISES[2]
+    states = variant_states(exercise, SCENE, Settings().seed, scale=scale)
+    by_variant: dict[str, int] = {}
+    for state in states:
+        by_variant[state.variant] = by_variant.get(state.variant, 0) + 1
+    for spec in exercise.variants:
+        want = max(1, round(int(spec["count"]) * scale)) if "count" in spec else 1
+        assert by_variant[spec["name"]] == want, spec["name"]
+    assert len({s.label for s in states}) == len(states)  # no state drawn twice

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import shutil
+from collections.abc import Iterator
 
 import pytest
 
-from conftest import FULL_WIDGET, REFERENCES, SHADERS, grade_file, grade_text, reference
+from conftest import FULL_WIDGET, REFERENCES, ROOT, SHADERS, grade_file, grade_text, reference
 from grader import Grader, Settings, decode_source
+from grader._scene import Samples
 
 
 def test_same_input_same_seed_gives_byte_identical_json(grader):
@@ -131,23 +134,42 @@ def test_identical_submission_reuses_its_report(grader):
     assert "reused" not in other_seed.timing and other_seed.seed == first.seed + 1
 
 
+@pytest.fixture(scope="module")
+def every_vertex() -> Iterator[Grader]:
+    """A grader that shades and compares every drawn vertex of Patricio, each counted once."""
+    with Grader(Settings(time_limit_s=6.0)) as g:
+        g.scene._samples["figure"] = Samples.every(g.scene.figure.vertex_count)
+        yield g
+
+
 @pytest.mark.parametrize(
     ("name", "exercises"),
     [
-        ("reflect_wrong_sign.vert", [2]),
-        ("no_normal_matrix_mat3_mv.vert", [2, 6]),
-        ("nan_output_pow_negative.vert", [2]),
+        ("mistakes/reflect_wrong_sign.vert", [2]),
+        ("mistakes/no_normal_matrix_mat3_mv.vert", [2, 6]),
+        ("mistakes/nan_output_pow_negative.vert", [2]),
+        ("mistakes/light_not_in_sco_hardcoded.vert", [1, 2]),
+        ("correct/ex6_final.vert", None),
     ],
 )
-def test_drawing_the_distinct_vertices_grades_as_drawing_them_all(grader, name, exercises):
-    """A source that names gl_VertexID is drawn whole; its report must be the same, partial
-    credit, counts, NaN findings and example vertices included."""
-    text = (SHADERS / "mistakes" / name).read_text()
-    distinct = grade_text(grader, text, exercises)
-    whole = grade_text(grader, text + "\n// gl_VertexID\n", exercises)
-    assert 0 < distinct.score < distinct.max_score
+def test_shading_the_distinct_vertices_grades_as_shading_every_one(grader, every_vertex, name, exercises):
+    """Partial credit, sample counts, NaN findings, example vertices and the mistake named are
+    the same as when all 9,084 drawn vertices are shaded and compared."""
+    distinct = grade_file(grader, SHADERS / name, exercises, FULL_WIDGET)
+    every = grade_file(every_vertex, SHADERS / name, exercises, FULL_WIDGET)
+    assert len(grader.scene.samples("figure").rows) < grader.scene.figure.vertex_count / 3
+    if name.startswith("mistakes/"):
+        assert 0 < distinct.score < distinct.max_score
     # As JSON: a NaN the shader wrote is not equal to itself in a dict.
-    assert whole.to_json(timing=False) == distinct.to_json(timing=False)
+    assert distinct.to_json(timing=False) == every.to_json(timing=False)
+
+
+def test_a_source_that_names_gl_vertexid_but_shades_by_attributes_grades_the_same(grader):
+    text = reference(2)
+    plain = grade_text(grader, text, [2])
+    named = grade_text(grader, text + "\n// gl_VertexID\n", [2])
+    assert plain.score == named.score == 10
+    assert not [f for f in named.findings if f.kind == "vertex_id"]
 
 
 def test_a_shader_that_reads_gl_vertexid_is_drawn_whole(grader):
@@ -157,3 +179,22 @@ def test_a_shader_that_reads_gl_vertexid_is_drawn_whole(grader):
     assert text != reference(1)
     report = grade_text(grader, text, [1])
     assert report.status == "graded" and report.score < 8
+    # The copies of a shared corner got different colours: said, since only first copies count.
+    assert [f for f in report.findings if f.kind == "vertex_id"]
+
+
+def test_a_known_mistake_that_does_not_build_is_left_out_not_fatal(tmp_path, caplog):
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "scenes", scenes)
+    with (scenes / "mistakes.toml").open("a", encoding="utf-8") as mistakes:
+        mistakes.write(
+            '\n[[mistake]]\nid = "broken"\ntitle = "A mistake that does not compile"\n'
+            'replace = [["void main()", "void main() { this is not GLSL }"]]\n'
+        )
+    with Grader(Settings(scenes_dir=scenes, time_limit_s=6.0)) as g:
+        assert "broken" in {m.id for m in g.mistakes}
+        g.warm()  # a worker's start: it must not fail on the course's broken mistake
+        report = grade_file(g, SHADERS / "mistakes" / "reflect_wrong_sign.vert", [2])
+    assert report.status == "graded" and report.exercises[0].mistake is not None
+    assert report.exercises[0].mistake.id != "broken"
+    assert "known mistake 'broken' cannot be used" in caplog.text
