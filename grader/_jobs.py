@@ -3,19 +3,26 @@ by URL) and the thread that works through the unfinished jobs, grading in the wo
 
 A job holds its students' checked work, not the upload, and each student's row is stored as soon
 as it is graded: a service stopped or killed mid-job resumes at the first student without a row.
+
+Several replicas may share one database: a runner works on a job only while it holds the job's
+claim, a lease it renews as it goes. A replica that dies leaves its lease to run out, and another
+takes the job over; one restarted under the same name (GRADER_REPLICA, by default the host's
+name) takes its own jobs back at once.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import socket
 import threading
+import time
 import uuid
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from contextlib import suppress
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 from sqlalchemy import (
@@ -33,7 +40,10 @@ from sqlalchemy import (
     event,
     func,
     insert,
+    inspect,
+    or_,
     select,
+    text,
     update,
 )
 from sqlalchemy.exc import SQLAlchemyError
@@ -61,7 +71,11 @@ _jobs = Table(
     Column("error", Text, nullable=False, default=""),
     Column("created_at", DateTime(timezone=True), nullable=False),
     Column("finished_at", DateTime(timezone=True), nullable=True),
+    Column("owner", String(128), nullable=True),
+    Column("lease_until", DateTime(timezone=True), nullable=True),
 )
+# A replica's claim on a job lasts this long unless renewed.
+LEASE_S = 60.0
 _students = Table(
     "batch_students",
     _metadata,
@@ -101,6 +115,16 @@ class JobStore:
         if self.engine.dialect.name == "sqlite":
             event.listen(self.engine, "connect", _sqlite_pragmas)
         _metadata.create_all(self.engine)
+        self._add_missing_columns()
+
+    def _add_missing_columns(self) -> None:
+        """A database made by an earlier version lacks the claim's columns: they are added."""
+        have = {c["name"] for c in inspect(self.engine).get_columns(_jobs.name)}
+        with self.engine.begin() as db:
+            for column in _jobs.columns:
+                if column.name not in have:
+                    kind = column.type.compile(dialect=self.engine.dialect)
+                    db.execute(text(f"ALTER TABLE {_jobs.name} ADD COLUMN {column.name} {kind}"))
 
     def close(self) -> None:
         self.engine.dispose()
@@ -188,10 +212,36 @@ class JobStore:
                 .values(result=result.to_dict())
             )
 
+    def claim(self, job_id: str, owner: str, lease_s: float = LEASE_S) -> bool:
+        """Takes or renews `owner`'s claim on an unfinished job: whether it holds it now. A
+        claim is free when nobody holds it, when `owner` does, or when its lease ran out; one
+        UPDATE decides, so two replicas cannot both win."""
+        now = datetime.now(UTC)
+        with self.engine.begin() as db:
+            taken = db.execute(
+                update(_jobs)
+                .where(
+                    _jobs.c.id == job_id,
+                    _jobs.c.state.in_((QUEUED, RUNNING)),
+                    or_(_jobs.c.owner.is_(None), _jobs.c.owner == owner, _jobs.c.lease_until < now),
+                )
+                .values(owner=owner, lease_until=now + timedelta(seconds=lease_s))
+            )
+            return bool(taken.rowcount)
+
+    def release(self, job_id: str, owner: str) -> None:
+        """Gives up `owner`'s claim, so that another replica can take the job at once."""
+        with self.engine.begin() as db:
+            db.execute(
+                update(_jobs)
+                .where(_jobs.c.id == job_id, _jobs.c.owner == owner)
+                .values(owner=None, lease_until=None)
+            )
+
     def set_state(self, job_id: str, state: str, error: str = "") -> None:
         values: dict[str, Any] = {"state": state, "error": error}
         if state in (DONE, FAILED):
-            values["finished_at"] = datetime.now(UTC)
+            values.update(finished_at=datetime.now(UTC), owner=None, lease_until=None)
         with self.engine.begin() as db:
             db.execute(update(_jobs).where(_jobs.c.id == job_id).values(**values))
 
@@ -212,11 +262,22 @@ class BatchRunner:
     The pool takes jobs first come, first served, so a student's interactive request waits
     behind at most `in_flight` of a class's gradings, not behind the whole class."""
 
-    def __init__(self, store: JobStore, pool: Pool, exercises: Sequence[int], in_flight: int) -> None:
+    def __init__(
+        self,
+        store: JobStore,
+        pool: Pool,
+        exercises: Sequence[int],
+        in_flight: int,
+        owner: str | None = None,
+        lease_s: float = LEASE_S,
+    ) -> None:
+        """`owner`: this replica's name in the jobs' claims (by default the host's name)."""
         self.store = store
         self.pool = pool
         self.exercises = list(exercises)
         self.in_flight = max(1, in_flight)
+        self.owner = owner or socket.gethostname()
+        self.lease_s = lease_s
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="batch-runner", daemon=True)
@@ -243,20 +304,23 @@ class BatchRunner:
                 logger.exception("cannot read the batch jobs")
                 self._stop.wait(5.0)
                 continue
-            if not jobs:
-                self._wake.wait(timeout=5.0)
-                self._wake.clear()
-                continue
+            worked = False
             for job_id in jobs:
                 if self._stop.is_set():
                     return
                 try:
+                    if not self.store.claim(job_id, self.owner, self.lease_s):
+                        continue  # another replica's, for as long as its lease lasts
+                    worked = True
                     self._run(job_id)
                 except Exception as exc:
                     # A thread that died here would leave every later job queued for ever.
                     logger.exception("batch job %s failed", job_id)
                     with suppress(SQLAlchemyError):
                         self.store.set_state(job_id, FAILED, f"the grader failed on this job: {exc}")
+            if not worked:  # nothing to do, or every job is another replica's
+                self._wake.wait(timeout=min(5.0, self.lease_s / 2))
+                self._wake.clear()
 
     def _run(self, job_id: str) -> None:
         status = self.store.status(job_id)
@@ -277,7 +341,15 @@ class BatchRunner:
             if all(r is not None for r in reports):
                 self._finish(job_id, position, work, [r for r in reports if r is not None])
 
+        renewed = time.monotonic()
         while (queue or running) and not self._stop.is_set():
+            if time.monotonic() - renewed > self.lease_s / 3:
+                if not self.store.claim(job_id, self.owner, self.lease_s):
+                    # The lease ran out (the database was away for longer) and another replica
+                    # took the job: it goes on from the students stored so far.
+                    logger.warning("batch job %s was taken over by another replica", job_id)
+                    return
+                renewed = time.monotonic()
             # Gradings, not students, are counted: a student with six files takes six places.
             while queue and (not running or len(running) + len(queue[0][1].files) <= self.in_flight):
                 position, work = queue.pop(0)
@@ -309,6 +381,8 @@ class BatchRunner:
         if self._stop.is_set():
             for future in running:
                 future.cancel()
+            with suppress(SQLAlchemyError):
+                self.store.release(job_id, self.owner)
             return
         self.store.set_state(job_id, DONE)
 

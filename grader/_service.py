@@ -77,6 +77,9 @@ class ServiceSettings:
     """Jobs a worker runs before it is replaced by a fresh one."""
     kill_grace_s: float = KILL_GRACE_S
     zip_limits: ZipLimits = field(default_factory=ZipLimits)
+    replica: str | None = None
+    """This replica's name in the batch jobs' claims (by default the host's name); replicas
+    that share a database on one host need different names."""
 
     @property
     def database_url(self) -> str:
@@ -88,7 +91,7 @@ class ServiceSettings:
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> ServiceSettings:
-        """Settings from GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_WORKERS,
+        """Settings from GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_REPLICA, GRADER_WORKERS,
         GRADER_QUEUE_SIZE, GRADER_MAX_TASKS, GRADER_KILL_GRACE and the grading settings'
         variables; explicit overrides (not None) win."""
         env = os.environ if environ is None else environ
@@ -99,6 +102,8 @@ class ServiceSettings:
             values["data_dir"] = Path(env["GRADER_DATA_DIR"])
         if env.get("GRADER_DB_URL"):
             values["db_url"] = env["GRADER_DB_URL"]
+        if env.get("GRADER_REPLICA"):
+            values["replica"] = env["GRADER_REPLICA"]
         for name, key, kind in (
             ("workers", "GRADER_WORKERS", int),
             ("queue_size", "GRADER_QUEUE_SIZE", int),
@@ -287,7 +292,9 @@ class _Service:
         if self.settings.db_url is None:
             self.settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = JobStore(self.settings.database_url)
-        self.runner = BatchRunner(self.store, self.pool, self.exercises, self.settings.worker_count)
+        self.runner = BatchRunner(
+            self.store, self.pool, self.exercises, self.settings.worker_count, owner=self.settings.replica
+        )
         self.runner.start()
 
     def stop(self) -> None:

@@ -121,3 +121,71 @@ def test_the_runner_keeps_at_most_its_share_of_gradings_in_the_pool(tmp_path):
     six = [count for text, count in pool.seen if "six" in text]
     assert len(six) == 6 and six[0] == 1  # let in when nothing else was running
     store.close()
+
+
+def class_of(tag: str, count: int) -> list:
+    return [
+        plan_student(f"{tag}{i}", {"ex1.vert": SHADER + f"// {tag} {i}\n".encode()}, EXERCISES, 1024)
+        for i in range(count)
+    ]
+
+
+def test_two_replicas_on_one_database_grade_each_job_once(tmp_path):
+    url = f"sqlite:///{tmp_path / 'jobs.db'}"
+    stores = [JobStore(url), JobStore(url)]  # two replicas: an engine each
+    jobs = [stores[0].create(class_of(tag, 5), EXERCISES, seed=1) for tag in "abc"]
+    pools = [SlowPool(), SlowPool()]
+    runners = [
+        BatchRunner(store, pool, EXERCISES, in_flight=2, owner=name)
+        for store, pool, name in zip(stores, pools, ("replica-a", "replica-b"), strict=True)
+    ]
+    for runner in runners:
+        runner.start()
+    deadline = time.monotonic() + 20
+    while any(stores[0].status(j).state != DONE for j in jobs):  # type: ignore[union-attr]
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    for runner in runners:
+        runner.stop()
+    graded = [job.source.text for pool in pools for job in pool.jobs]
+    assert len(graded) == len(set(graded)) == 15  # no student graded twice
+    assert all(len(stores[1].results(j)) == 5 for j in jobs)
+    for store in stores:
+        store.close()
+
+
+def test_a_dead_replicas_job_is_taken_over_when_its_lease_runs_out(tmp_path):
+    store = JobStore(f"sqlite:///{tmp_path / 'jobs.db'}")
+    job_id = store.create(class_of("s", 3), EXERCISES, seed=1)
+    assert store.claim(job_id, "dead", lease_s=0.6)  # a replica that died holding the job
+    assert not store.claim(job_id, "other", lease_s=0.6)
+    pool = InstantPool()
+    runner = BatchRunner(store, pool, EXERCISES, in_flight=2, owner="other", lease_s=0.6)
+    started = time.monotonic()
+    runner.start()
+    time.sleep(0.3)
+    assert pool.jobs == []  # the lease still runs
+    deadline = started + 20
+    while (status := store.status(job_id)) is not None and status.state != DONE:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner.stop()
+    assert len(pool.jobs) == 3 and time.monotonic() - started >= 0.6
+    assert store.claim(job_id, "anyone") is False  # done: nobody claims it again
+    store.close()
+
+
+def test_a_database_of_an_earlier_version_gets_the_claim_columns(tmp_path):
+    import sqlite3
+
+    path = tmp_path / "old.db"
+    with sqlite3.connect(path) as db:
+        db.execute(
+            "CREATE TABLE batch_jobs (id VARCHAR(32) PRIMARY KEY, state VARCHAR(16) NOT NULL, "
+            "total INTEGER NOT NULL, seed INTEGER, exercises JSON NOT NULL, error TEXT NOT NULL, "
+            "created_at DATETIME NOT NULL, finished_at DATETIME)"
+        )
+    store = JobStore(f"sqlite:///{path}")
+    job_id = store.create(class_of("s", 1), EXERCISES, seed=1)
+    assert store.claim(job_id, "me") and store.status(job_id) is not None
+    store.close()

@@ -343,10 +343,12 @@ def test_service_settings_from_the_environment(tmp_path):
             "GRADER_WORKERS": "3",
             "GRADER_QUEUE_SIZE": "7",
             "GRADER_KILL_GRACE": "0.5",
+            "GRADER_REPLICA": "grader-2",
         },
         port=9000,
     )
     assert (settings.token, settings.worker_count, settings.queue_size, settings.port) == ("t", 3, 7, 9000)
+    assert settings.replica == "grader-2" and ServiceSettings.from_env({}).replica is None
     assert settings.database_url == f"sqlite:///{tmp_path / 'grader.db'}"
     assert (
         ServiceSettings.from_env({"GRADER_DB_URL": "postgresql://h/db"}).database_url == "postgresql://h/db"
