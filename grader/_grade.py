@@ -221,8 +221,16 @@ class Grader:
         )
 
     def lighting(self, state: HostState, obj: str) -> Lighting:
-        key = (_canonical(state, obj), obj)
-        return self._lighting.get_or_make(key, lambda: evaluate(self.scene, state, obj))
+        """The oracle's lighting of `obj` (figure, floor or wall), computed once per draw: the
+        floor's and the wall's are parts of the room's."""
+        drawn, rows = self.scene.part(obj)
+        whole = (_canonical(state, drawn), drawn)
+        if drawn == obj:
+            return self._lighting.get_or_make(whole, lambda: evaluate(self.scene, state, obj))
+        return self._lighting.get_or_make(
+            (whole[0], obj),
+            lambda: self._lighting.get_or_make(whole, lambda: evaluate(self.scene, state, drawn)).part(rows),
+        )
 
     def known_outputs(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
         """fcolor and gl_Position of a reference or known-mistake shader, computed once."""

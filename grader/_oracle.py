@@ -8,7 +8,7 @@ it needs (or is left out when it sits on a branch of the formula).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -47,6 +47,15 @@ class Lighting:
     @property
     def color(self) -> np.ndarray:
         return self.ambient + self.diffuse + self.specular
+
+    def part(self, rows: slice) -> Lighting:
+        """The lighting of some of the samples (the floor's or the wall's of the room's)."""
+        values = {
+            f.name: getattr(self, f.name)[rows]
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        }
+        return replace(self, selections={}, **values)
 
 
 def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
@@ -128,7 +137,8 @@ def phong_terms(
 
 
 def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
-    """The reference lighting of `obj` (figure, floor or wall) in `state`, in float64."""
+    """The reference lighting of `obj` (figure, floor, wall or the room they make) in `state`,
+    in float64."""
     arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj, distinct=True).items()}
     view = mat_to_numpy(state.view(scene))
     tg = mat_to_numpy(state.tg(scene, obj))
@@ -160,30 +170,21 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
             * lights[0]
         )
     color = ambient + diffuse + specular
-    # Every perturbation at once, as a stack: each of N, L and V moved along each axis both
-    # ways (18), then the shininess scaled both ways (2).
+    # Each of N, L and V moved along each axis both ways (a stack of 6 against the others
+    # unmoved, by broadcasting), then the shininess scaled both ways.
     steps = np.concatenate([np.eye(3), -np.eye(3)])[:, None, :] * PERTURBATION  # (6, 1, 3)
-    count, shape = len(steps), (len(steps), *n.shape)
-    kept = {name: np.broadcast_to(vector, shape) for name, vector in (("n", n), ("l", l), ("v", v))}
-    stacked = {
-        name: np.concatenate(
-            [_normalize(vector + steps) if moved == name else kept[name] for moved in ("n", "l", "v")]
-            + [np.broadcast_to(vector, (2, *n.shape))]
-        )
-        for name, vector in (("n", n), ("l", l), ("v", v))
-    }
-    shininess = np.concatenate(
-        [
-            np.broadcast_to(shin, (3 * count, len(shin))),
-            [shin * (1.0 - PERTURBATION), shin * (1.0 + PERTURBATION)],
-        ]
-    )
-    moved = sum(terms(stacked["n"], stacked["l"], stacked["v"], shininess))
-    difference = np.abs(moved - color)
-    change = np.nan_to_num(
-        np.maximum(np.maximum(difference[..., 0], difference[..., 1]), difference[..., 2]), nan=np.inf
-    )
-    sensitivity = np.maximum(0.0, change.max(axis=0))
+    scaled = np.stack([shin * (1.0 - PERTURBATION), shin * (1.0 + PERTURBATION)])
+    sensitivity = np.zeros(len(color))
+    for moved in (
+        (_normalize(n + steps), l, v, shin),
+        (n, _normalize(l + steps), v, shin),
+        (n, l, _normalize(v + steps), shin),
+        (n, l, v, scaled),
+    ):
+        ambient_, diffuse_, specular_ = terms(*moved)
+        difference = np.abs(ambient_ + diffuse_ + specular_ - color)
+        change = np.maximum(np.maximum(difference[..., 0], difference[..., 1]), difference[..., 2])
+        sensitivity = np.maximum(sensitivity, np.nan_to_num(change, nan=np.inf).max(axis=0))
     # Where GLSL leaves the formula undefined (a zero-length normal, the light on the vertex, a
     # singular model matrix) there is nothing to judge: such samples are left out.
     scale = 1.0 + _length(vert_sco[:, :3])
