@@ -283,8 +283,9 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 def run_bench(out: Path, quick: bool = False) -> str:
     cases = load_cases(12 if quick else None)
     passes = 1 if quick else PASSES
-    # The targets first: the sweep leaves a large heap of reports behind, which slows what runs
-    # after it (the garbage collector walks it).
+    # The targets first: measured after the sweep (fourteen graders made and closed, their
+    # reports kept), the all-six median came out at 94 ms against ~65 ms before it; the cause
+    # was not found (not the garbage collector: freezing it changes nothing).
     measured, profile = targets(cases, passes)
     truth, *runs = run_configurations(
         [("ground truth (512 px, MSAA 4x, variants x3)", GROUND_TRUTH), *configurations(quick)], cases, passes
