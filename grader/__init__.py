@@ -8,7 +8,7 @@ on the lab's six exercises under headless EGL.
 
 from __future__ import annotations
 
-from ._batch import (
+from grader.batch import (
     StudentResult,
     StudentWork,
     ZipLimits,
@@ -18,8 +18,7 @@ from ._batch import (
     results_csv,
     results_json,
 )
-from ._bundle import build_gradescope_bundle, run_autograder
-from ._errors import (
+from grader.errors import (
     GLError,
     GraderError,
     InvalidClass,
@@ -29,15 +28,30 @@ from ._errors import (
     UnknownExercise,
     UsageError,
 )
-from ._formats import to_gradescope, to_junit, to_prairielearn
-from ._grade import Grader
-from ._report import CheckResult, CompileResult, ExerciseResult, Finding, MistakeMatch, Report, to_text
-from ._selftest import Selftest, SelftestResult, run_selftest
-from ._settings import Settings
-from ._source import Source, decode_source
-from ._submission import GradedShader, Submission, SubmissionReport, find_submission, grade_submission
-from ._widget import Widget, load_widget_text, parse_widget
-from ._worker import GradeJob, WorkerPool
+from grader.grading.grader import Grader
+from grader.grading.pool import GradeJob, WorkerPool
+from grader.platforms.gradescope import build_gradescope_bundle, run_autograder
+from grader.report.formats import to_gradescope, to_junit, to_prairielearn
+from grader.report.records import (
+    CheckResult,
+    CompileResult,
+    ExerciseResult,
+    Finding,
+    MistakeMatch,
+    Report,
+    to_text,
+)
+from grader.selfcheck.selftest import Selftest, SelftestResult, run_selftest
+from grader.settings import Settings
+from grader.submission.discover import (
+    GradedShader,
+    Submission,
+    SubmissionReport,
+    find_submission,
+    grade_submission,
+)
+from grader.submission.source import Source, decode_source
+from grader.submission.widget import Widget, load_widget_text, parse_widget
 
 __all__ = [
     "CheckResult",

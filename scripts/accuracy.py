@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from grader import Grader, Settings, decode_source, parse_widget
-from grader._compare import UNSTABLE
-from grader._mutants import CORRECT_WIDGET, run_mutants
-from grader._oracle import branch_slack
-from grader._scene import OBJECTS
+from grader.engine.scene import OBJECTS
+from grader.grading.compare import UNSTABLE
+from grader.oracle import branch_slack
+from grader.selfcheck.mutants import CORRECT_WIDGET, run_mutants
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -96,7 +96,7 @@ def start_service(
     if workers:
         env["GRADER_WORKERS"] = str(workers)
     process = subprocess.Popen(
-        [sys.executable, "-m", "grader._cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+        [sys.executable, "-m", "grader.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from grader import Grader, decode_source, parse_widget, to_text
-from grader._images import to_png
+from grader.report.images import to_png
 
 ROOT = Path(__file__).resolve().parent.parent
 WIDGET = json.loads((ROOT / "examples" / "final" / "widget.json").read_text())

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from grader import Grader, Settings, decode_source, parse_widget
-from grader._mutants import CORRECT_WIDGET
+from grader.selfcheck.mutants import CORRECT_WIDGET
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -8,9 +8,9 @@ import pytest
 
 from conftest import grade_text, reference
 from grader import parse_widget
-from grader._mutants import CORRECT_WIDGET, derive_mutants, run_mutants
-from grader._oracle import branch_slack
-from grader._scene import OBJECTS
+from grader.engine.scene import OBJECTS
+from grader.oracle import branch_slack
+from grader.selfcheck.mutants import CORRECT_WIDGET, derive_mutants, run_mutants
 
 
 @pytest.mark.parametrize("number", [1, 2, 3, 4, 5, 6])

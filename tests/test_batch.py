@@ -16,7 +16,7 @@ import pytest
 
 from conftest import REFERENCES, ROOT, SHADERS
 from grader import InvalidClass, Settings
-from grader._batch import (
+from grader.batch import (
     StudentResult,
     StudentWork,
     ZipLimits,
@@ -27,7 +27,7 @@ from grader._batch import (
     results_json,
     student_result,
 )
-from grader._report import CompileResult, ExerciseResult, Report
+from grader.report.records import CompileResult, ExerciseResult, Report
 
 EXERCISES = [1, 2, 3, 4, 5, 6]
 LIMIT = 256 * 1024
@@ -232,7 +232,7 @@ def test_grader_batch_grades_a_class_quietly(tmp_path):
             (folder / student / name).write_bytes(data)
     out, js = tmp_path / "results.csv", tmp_path / "results.json"
     result = subprocess.run(
-        [sys.executable, "-m", "grader._cli", "batch", str(folder), "--out", str(out), "--json", str(js)]
+        [sys.executable, "-m", "grader.cli", "batch", str(folder), "--out", str(out), "--json", str(js)]
         + ["--jobs", "1"],
         capture_output=True,
         text=True,
@@ -252,7 +252,7 @@ def test_grader_batch_grades_a_class_quietly(tmp_path):
 
 def test_grader_batch_without_students_is_a_usage_error(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "grader._cli", "batch", str(tmp_path), "--out", str(tmp_path / "r.csv")],
+        [sys.executable, "-m", "grader.cli", "batch", str(tmp_path), "--out", str(tmp_path / "r.csv")],
         capture_output=True,
         text=True,
         timeout=60,
@@ -284,7 +284,7 @@ class _CountingPool:
 
 
 def test_copies_in_a_class_are_graded_once():
-    from grader._batch import grade_class
+    from grader.batch import grade_class
 
     shader = b"#version 330 core\nvoid main() {}\n"
     students = [plan_student(name, {"ex1.vert": shader}, [1, 2, 3, 4, 5, 6], 262144) for name in "abc"]

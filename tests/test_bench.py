@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from grader import Settings
-from grader._bench import errors, load_cases, plot, run_configurations
+from grader.selfcheck.bench import errors, load_cases, plot, run_configurations
 
 
 def test_bench_measures_time_and_error(tmp_path):

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from conftest import FULL_WIDGET, REFERENCES, ROOT, SHADERS
-from grader._bundle import build_gradescope_bundle, run_autograder
+from grader.platforms.gradescope import build_gradescope_bundle, run_autograder
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_bundle_holds_the_scripts_and_the_grader(bundle):
         infos = {i.filename: i for i in archive.infolist()}
         run = archive.read("run_autograder").decode()
         setup = archive.read("setup.sh").decode()
-    for name in ("setup.sh", "run_autograder", "pyproject.toml", "grader/_grade.py", "scripts/setup.sh"):
+    for name in ("setup.sh", "run_autograder", "pyproject.toml", "grader/grading/grader.py", "scripts/setup.sh"):
         assert name in infos
     assert "scenes/scene.toml" in infos and "reference_shaders/ex6.vert" in infos
     assert not [n for n in infos if "__pycache__" in n or n.endswith(".pyc")]
@@ -102,7 +102,7 @@ def test_an_empty_submission_gets_results_that_say_why(tmp_path):
 
 def test_gradescope_bundle_command(tmp_path):
     out = tmp_path / "ag.zip"
-    command = [sys.executable, "-m", "grader._cli", "gradescope-bundle", str(out), "--visibility", "hidden"]
+    command = [sys.executable, "-m", "grader.cli", "gradescope-bundle", str(out), "--visibility", "hidden"]
     result = subprocess.run(command, capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     with zipfile.ZipFile(out) as archive:

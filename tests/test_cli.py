@@ -10,7 +10,7 @@ import pytest
 
 from conftest import ROOT, SHADERS
 
-GRADER = [sys.executable, "-m", "grader._cli"]
+GRADER = [sys.executable, "-m", "grader.cli"]
 
 
 def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from grader._compare import compare_colors, compare_images, difference_image, partial_credit
-from grader._oracle import Lighting
+from grader.grading.compare import compare_colors, compare_images, difference_image, partial_credit
+from grader.oracle import Lighting
 
 
 def _lighting(n: int, sensitivity: float = 0.0) -> Lighting:

@@ -9,9 +9,9 @@ import pytest
 
 from conftest import ROOT
 from grader import SceneError, Settings
-from grader._compare import sample_mask, stable_mask
-from grader._exercises import load_exercises, variant_states
-from grader._scene import OBJECTS, Scene
+from grader.engine.scene import OBJECTS, Scene
+from grader.grading.compare import sample_mask, stable_mask
+from grader.grading.exercises import load_exercises, variant_states
 
 SCENES = ROOT / "scenes"
 EXERCISES = load_exercises(SCENES, ROOT / "reference_shaders")
@@ -37,7 +37,7 @@ def test_variants_are_seeded(number):
 def test_every_check_has_samples_to_judge(number, seed):
     exercise = EXERCISES[number]
     states = variant_states(exercise, SCENE, seed, SCENE.reference_plastic)
-    from grader._oracle import evaluate
+    from grader.oracle import evaluate
 
     for check in (c for c in exercise.checks if c.kind == "capture" and c.quantity == "color"):
         judged = 0

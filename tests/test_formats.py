@@ -18,18 +18,18 @@ from PIL import Image
 
 from conftest import FULL_WIDGET, REFERENCES, ROOT, SHADERS, grade_file
 from grader import Report
-from grader._formats import (
+from grader.report.formats import (
     PRAIRIELEARN_MAX_BYTES,
     render,
     to_gradescope,
     to_junit,
     to_prairielearn,
 )
-from grader._report import CheckResult, CompileResult, ExerciseResult
-from grader._submission import GradedShader, SubmissionReport
+from grader.report.records import CheckResult, CompileResult, ExerciseResult
+from grader.submission.discover import GradedShader, SubmissionReport
 
 SCHEMA = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "junit.xsd")
-GRADER = [sys.executable, "-m", "grader._cli"]
+GRADER = [sys.executable, "-m", "grader.cli"]
 
 
 @pytest.fixture(scope="module")

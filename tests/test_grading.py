@@ -10,7 +10,7 @@ import pytest
 
 from conftest import FULL_WIDGET, REFERENCES, ROOT, SHADERS, grade_file, grade_text, reference
 from grader import Grader, Settings, decode_source
-from grader._scene import Samples
+from grader.engine.scene import Samples
 
 
 def test_same_input_same_seed_gives_byte_identical_json(grader):

@@ -9,10 +9,10 @@ from concurrent.futures import Future
 from typing import Any
 
 from grader import Settings
-from grader._batch import StudentResult, plan_student
-from grader._jobs import DONE, QUEUED, BatchRunner, JobStatus, JobStore
-from grader._report import CompileResult, ExerciseResult, Report
-from grader._worker import GradeJob
+from grader.batch import StudentResult, plan_student
+from grader.grading.pool import GradeJob
+from grader.jobs.store import DONE, QUEUED, BatchRunner, JobStatus, JobStore
+from grader.report.records import CompileResult, ExerciseResult, Report
 
 EXERCISES = [1, 2, 3, 4, 5, 6]
 SHADER = b"#version 330 core\nvoid main() {}\n"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from grader import SceneError
-from grader._model import read_obj
-from grader._scene import Scene
+from grader.engine.model import read_obj
+from grader.engine.scene import Scene
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 

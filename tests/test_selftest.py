@@ -14,9 +14,9 @@ import xmlschema
 
 from conftest import ROOT
 from grader import Report
-from grader._mistakes import Mistake
-from grader._report import CheckResult, CompileResult, ExerciseResult, MistakeMatch
-from grader._selftest import (
+from grader.grading.mistakes import Mistake
+from grader.report.records import CheckResult, CompileResult, ExerciseResult, MistakeMatch
+from grader.selfcheck.selftest import (
     DEFAULT_GOLDENS,
     EQUIVALENT,
     FAIL,
@@ -157,7 +157,7 @@ def test_goldens_of_another_image_size_are_skipped(grader, goldens):
 
 
 def selftest_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    command = [sys.executable, "-m", "grader._cli", "selftest", *args]
+    command = [sys.executable, "-m", "grader.cli", "selftest", *args]
     return subprocess.run(command, capture_output=True, text=True, timeout=400, cwd=ROOT)
 
 

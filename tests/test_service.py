@@ -27,9 +27,9 @@ from PIL import Image
 
 from conftest import REFERENCES, SHADERS, class_zip, reference
 from grader import Settings, decode_source
-from grader._report import CheckResult, CompileResult, ExerciseResult, Report
-from grader._service import ServiceBusy, ServiceSettings, _Service, create_app, widget_from_form
-from grader._worker import GradeJob
+from grader.grading.pool import GradeJob
+from grader.report.records import CheckResult, CompileResult, ExerciseResult, Report
+from grader.service.app import ServiceBusy, ServiceSettings, _Service, create_app, widget_from_form
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

@@ -68,7 +68,7 @@ def start_server(data_dir: Path, workers: int, **env: str) -> Server:
     log = data_dir / f"server-{port}.log"
     with log.open("wb") as errors:  # the child keeps its own copy of the descriptor
         process = subprocess.Popen(
-            [sys.executable, "-m", "grader._cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+            [sys.executable, "-m", "grader.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
             cwd=ROOT,
             env=environ,
             stdout=subprocess.DEVNULL,

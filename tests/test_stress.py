@@ -14,11 +14,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import SHADERS, reference
-from grader._compare import compare_colors
-from grader._host import find_light_uniforms, make_draw
-from grader._model import Material, Model
-from grader._oracle import evaluate
-from grader._scene import HostState
+from grader.engine.host import find_light_uniforms, make_draw
+from grader.engine.model import Material, Model
+from grader.engine.scene import HostState
+from grader.grading.compare import compare_colors
+from grader.oracle import evaluate
 
 N = 48
 REWRITES = [
@@ -164,7 +164,7 @@ def test_geometry_at_the_near_and_far_planes(grader):
 
 def test_undefined_constructs_are_named(grader):
     """What GLSL leaves undefined is named from the formula's inputs at the student's NaNs."""
-    from grader._oracle import undefined_causes
+    from grader.oracle import undefined_causes
 
     positions = np.array([[0, -1, 0], [0, 1, 0], [0.5, 0, 0], [0.2, 0.3, 0]], dtype=np.float32)
     normals = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 1]], dtype=np.float32)

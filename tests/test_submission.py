@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from grader import InvalidSubmission, InvalidWidget, UnknownExercise
-from grader._submission import find_submission, load_widget_file
+from grader.submission.discover import find_submission, load_widget_file
 
 EXERCISES = (1, 2, 3, 4, 5, 6)
 

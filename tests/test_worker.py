@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from conftest import REFERENCES, reference
 from grader import Settings, decode_source
-from grader._worker import GradeJob, WorkerPool
+from grader.grading.pool import GradeJob, WorkerPool
 
 
 def test_killed_worker_is_replaced_and_the_job_answered():

@@ -1,0 +1,359 @@
+"""The command line: a thin layer over the library. Usage errors exit with 2 and one line;
+a grading that ran exits with 0 whatever the shader did."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+from tqdm import tqdm
+
+from grader.errors import GraderError, UsageError
+from grader.grading.exercises import load_exercises, select
+from grader.grading.pool import WorkerPool
+from grader.report.catalog import catalog
+from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, render, to_junit
+from grader.report.images import save_images
+from grader.settings import Settings
+from grader.submission.discover import find_submission, grade_submission, load_widget_file
+
+
+class _Usage(click.UsageError):
+    """A usage error printed as one line, exit status 2."""
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"grader: {self.format_message()}", err=True)
+
+
+def _settings(seed: int | None, model: Path | None, time_limit: float | None) -> Settings:
+    return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+
+
+@click.group()
+@click.version_option(package_name="glsl-lighting-grader")
+def main() -> None:
+    """Autograder for the GLSL lighting lab (OpenGL session 3.1)."""
+
+
+_seed = click.option("--seed", type=int, help="Seed of the variants (default: GRADER_SEED or the built-in).")
+_model = click.option(
+    "--model",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="An OBJ to grade with instead of the project's figure (e.g. the course's Patricio.obj).",
+)
+_time_limit = click.option("--time-limit", type=float, help="Wall-clock limit of one grading, in seconds.")
+
+
+class _MinScore(click.ParamType):
+    """A passing score: points (48) or a percentage of the maximum (80%)."""
+
+    name = "points|percent"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> str:
+        text = str(value).strip()
+        try:
+            number = float(text.rstrip("%"))
+        except ValueError:
+            self.fail(f"{value!r} is not a number of points or a percentage such as 80%", param, ctx)
+        if number < 0 or (text.endswith("%") and number > 100):
+            self.fail(f"{value!r} is out of range", param, ctx)
+        return text
+
+
+def _passing(min_score: str, max_score: float) -> float:
+    if min_score.endswith("%"):
+        return float(min_score[:-1]) / 100 * max_score
+    return float(min_score)
+
+
+@main.command()
+@click.argument("shader", type=click.Path(path_type=Path))
+@click.option(
+    "--exercise",
+    "-e",
+    "exercises",
+    type=int,
+    multiple=True,
+    help="Exercise to grade (repeatable); all six when absent.",
+)
+@click.option(
+    "--widget",
+    type=click.Path(path_type=Path),
+    help="JSON file with the values set in MyGLWidget (default for a folder: its widget.json).",
+)
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="text", show_default=True)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the report here instead of standard output.",
+)
+@click.option(
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the checks as JUnit XML here (a testsuite per exercise).",
+)
+@click.option(
+    "--min-score",
+    type=_MinScore(),
+    help="Exit with status 1 when the score is below this: points (48) or a percentage (80%).",
+)
+@click.option(
+    "--images",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write the student, reference and difference PNGs into this folder.",
+)
+@_seed
+@_model
+@_time_limit
+def grade(
+    shader: Path,
+    exercises: tuple[int, ...],
+    widget: Path | None,
+    fmt: str,
+    out: Path | None,
+    junit: Path | None,
+    min_score: str | None,
+    images: Path | None,
+    seed: int | None,
+    model: Path | None,
+    time_limit: float | None,
+) -> None:
+    """Grade SHADER on the given exercises. SHADER is a .vert file or a folder (a student's
+    repository): there exN.vert is graded on exercise N and shaders/basicLlumShader.vert on the
+    others, with the folder's widget.json. Exit status: 0 when grading ran, 1 when the score is
+    below --min-score, 2 for a usage error."""
+    settings = _settings(seed, model, time_limit)
+    try:
+        known = load_exercises(settings.scenes_dir, settings.reference_dir)
+        select(known, list(exercises) or None)
+        submission = find_submission(shader, known, exercises)
+        values = load_widget_file(widget) if widget is not None else None
+        pictures = images is not None or fmt == "prairielearn"
+        with WorkerPool(settings, jobs=1, warm=False) as pool:
+            result = grade_submission(submission, pool, widget=values, images=pictures)
+    except UsageError as exc:
+        raise _Usage(str(exc)) from None
+    _emit(render(result, fmt), out)
+    if junit is not None:
+        junit.write_text(to_junit(result), encoding="utf-8")
+    if images is not None:
+        save_images(result.images, images)
+    if min_score is not None and result.score < _passing(min_score, result.max_score):
+        click.echo(
+            f"grader: {result.score:g} / {result.max_score:g} points is below --min-score {min_score}",
+            err=True,
+        )
+        sys.exit(1)
+
+
+def _emit(text: str, out: Path | None) -> None:
+    if out is None:
+        click.echo(text)
+    else:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text + "\n", encoding="utf-8")
+
+
+@main.command()
+@click.option("--exercise", "-e", "exercises", type=int, multiple=True)
+def exercises(exercises: tuple[int, ...]) -> None:
+    """List the exercises and their checks."""
+    try:
+        listing = catalog(Settings.from_env(), exercises)
+    except UsageError as exc:
+        raise _Usage(str(exc)) from None
+    click.echo(json.dumps(listing, indent=2))
+
+
+@main.command()
+@click.argument("folder", type=click.Path(path_type=Path))
+@click.option(
+    "--out",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="CSV file: a row per student, a column per exercise, the total.",
+)
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write every student's reports as JSON here.",
+)
+@click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: one per core).")
+@_seed
+@_model
+@_time_limit
+def batch(
+    folder: Path,
+    out: Path,
+    json_out: Path | None,
+    jobs: int | None,
+    seed: int | None,
+    model: Path | None,
+    time_limit: float | None,
+) -> None:
+    """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
+    for all six, and widget.json)."""
+    from grader.batch import discover_class, grade_class, known_exercises, results_csv, results_json
+
+    settings = _settings(seed, model, time_limit)
+    try:
+        students = discover_class(folder, settings)
+    except UsageError as exc:
+        raise _Usage(str(exc)) from None
+    files = sum(len(s.files) for s in students)
+    with (
+        tqdm(total=files, unit="shader", disable=not sys.stderr.isatty(), file=sys.stderr) as bar,
+        WorkerPool(settings, jobs=jobs) as pool,
+    ):
+        results = grade_class(students, pool, seed=seed, progress=bar.update)
+    out.write_text(results_csv(results, known_exercises(settings)), encoding="utf-8")
+    if json_out is not None:
+        json_out.write_text(results_json(results) + "\n", encoding="utf-8")
+
+
+@main.command()
+@click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on.")
+@click.option("--port", default=8000, show_default=True, type=int, help="Port to listen on.")
+@click.option(
+    "--workers", type=click.IntRange(min=1), help="Grading workers (default: GRADER_WORKERS or one per core)."
+)
+def serve(host: str, port: int, workers: int | None) -> None:
+    """Run the HTTP service: the upload page at /, the JSON API (docs at /docs), batch jobs.
+    Configured by GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_WORKERS, GRADER_QUEUE_SIZE."""
+    from grader.service.app import ServiceSettings
+    from grader.service.app import serve as run_service
+
+    run_service(ServiceSettings.from_env(host=host, port=port, workers=workers))
+
+
+@main.command()
+@click.option(
+    "--exercise", "-e", "exercises", type=int, multiple=True, help="Exercise (repeatable); all when absent."
+)
+@click.option(
+    "--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the Markdown report here."
+)
+@_seed
+def mutants(exercises: tuple[int, ...], out: Path | None, seed: int | None) -> None:
+    """Derive mutants from the reference shaders, grade them, and report the mutation score."""
+    from grader.grading.grader import Grader
+    from grader.selfcheck.mutants import mutants_markdown, run_mutants
+
+    settings = _settings(seed, None, None)
+    with Grader(settings) as grader:
+        try:
+            results = run_mutants(grader, list(exercises) or None)
+        except UsageError as exc:
+            raise _Usage(str(exc)) from None
+    command = "grader mutants" + "".join(f" -e {n}" for n in exercises) + (f" --seed {seed}" if seed else "")
+    text = mutants_markdown(results, command)
+    if out is None:
+        click.echo(text)
+    else:
+        out.write_text(text, encoding="utf-8")
+        survivors = sum(r.verdict == "survivor" for r in results)
+        click.echo(f"{len(results)} mutants, {survivors} survivors; written to {out}")
+
+
+@main.command()
+@click.option(
+    "--exercise", "-e", "exercises", type=int, multiple=True, help="Check only these exercises (repeatable)."
+)
+@click.option(
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the results as JUnit XML here (a testsuite per exercise).",
+)
+@click.option(
+    "--update-goldens", is_flag=True, help="Write the golden images from this run instead of comparing."
+)
+@click.option(
+    "--goldens",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder of the golden images and known_gaps.toml (default: tests/golden).",
+)
+@click.option("--quiet", "-q", is_flag=True, help="Print only failures and known gaps, and the summary.")
+@_seed
+@_model
+def selftest(
+    exercises: tuple[int, ...],
+    junit: Path | None,
+    update_goldens: bool,
+    goldens: Path | None,
+    quiet: bool,
+    seed: int | None,
+    model: Path | None,
+) -> None:
+    """Check that this installation and this driver grade correctly: references get full marks,
+    known mistakes lose points, renders match the golden images, the oracle agrees with GL.
+    Exit status 0 when everything holds, 1 when anything does not."""
+    from grader.grading.grader import Grader
+    from grader.selfcheck.selftest import DEFAULT_GOLDENS, header, run_selftest
+
+    settings = _settings(seed, model, None)
+    with Grader(settings) as grader:
+        try:
+            select(grader.exercises, list(exercises) or None)
+        except UsageError as exc:
+            raise _Usage(str(exc)) from None
+        try:
+            click.echo(header(grader.gl.info, settings.seed))
+            result = run_selftest(
+                grader,
+                exercises=list(exercises) or None,
+                goldens=goldens or DEFAULT_GOLDENS,
+                update_goldens=update_goldens,
+                on_result=lambda r: None if quiet and not r.notable else click.echo(r.line()),
+            )
+        except GraderError as exc:  # no EGL, a GL error: the installation does not hold
+            click.echo(f"selftest FAILED: {exc}", err=True)
+            sys.exit(1)
+    click.echo(result.summary())
+    if junit is not None:
+        junit.write_text(result.to_junit(), encoding="utf-8")
+    sys.exit(0 if result.ok else 1)
+
+
+@main.command("gradescope-bundle")
+@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--seed", type=int, help="The course's seed of the variants, fixed in the bundle.")
+@click.option(
+    "--visibility",
+    type=click.Choice(GRADESCOPE_VISIBILITY),
+    default="visible",
+    show_default=True,
+    help="When students see the tests' results.",
+)
+def gradescope_bundle(out: Path, seed: int | None, visibility: str) -> None:
+    """Build a Gradescope autograder zip at OUT: its setup.sh installs Mesa's EGL and the grader,
+    its run_autograder grades /autograder/submission into /autograder/results/results.json."""
+    from grader.platforms.gradescope import build_gradescope_bundle
+
+    names = build_gradescope_bundle(out, seed=seed, visibility=visibility)
+    click.echo(f"{out}: {len(names)} files; upload it as the assignment's autograder (Ubuntu base image)")
+
+
+@main.command()
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("docs"),
+    show_default=True,
+    help="Folder for bench.md, bench.json and bench.png.",
+)
+@click.option("--quick", is_flag=True, help="A dozen shaders and fewer settings: a smoke run.")
+def bench(out: Path, quick: bool) -> None:
+    """Benchmark grading time against grading error, and the speed targets."""
+    from grader.selfcheck.bench import run_bench
+
+    table = run_bench(out, quick=quick)
+    (out / "bench.md").write_text(f"Produced by `grader bench{' --quick' if quick else ''}`.\n\n{table}")
+    click.echo(table)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,369 @@
+"""Reports in the formats of the places that grade: Gradescope's results.json, PrairieLearn's
+external-grader results, and JUnit XML for CI pipelines. Pure conversions of a `Report` (or a
+`SubmissionReport` of several shaders): nothing here grades.
+
+The contracts, as the platforms document them:
+
+- Gradescope: `score`, `execution_time`, `output`, `tests[]` of `{name, number, score, max_score,
+  output, visibility, status}`; the file goes to /autograder/results/results.json.
+- PrairieLearn: `score` in [0, 1], `gradable`, `message`, `tests[]` of `{name, description, points,
+  max_points, message, output}`, `images[]` of `{label, url}` with data URLs; at most 1 MB in all.
+- JUnit: a `<testsuite>` per exercise, a `<testcase>` per check; a `<failure>` carries the
+  feedback, an `<error>` what stopped the grading (the compile log, a timeout).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from grader.report.images import to_png
+from grader.report.records import (
+    STATUS_COMPILE_ERROR,
+    STATUS_GRADED,
+    CheckResult,
+    ExerciseResult,
+    Report,
+)
+from grader.submission.discover import SubmissionReport
+
+FORMATS = ("text", "json", "gradescope", "prairielearn")
+PRAIRIELEARN_MAX_BYTES = 1_000_000
+"""PrairieLearn rejects a results file over 1 MB."""
+GRADESCOPE_VISIBILITY = ("visible", "hidden", "after_due_date", "after_published")
+
+Graded = Report | SubmissionReport
+
+
+def _submission(result: Graded) -> SubmissionReport:
+    return result if isinstance(result, SubmissionReport) else SubmissionReport.of(result)
+
+
+def _checks(result: SubmissionReport) -> Iterator[tuple[str, Report, ExerciseResult, int, CheckResult]]:
+    """(shader name, its report, exercise, check number, check) for every check."""
+    for shader in result.shaders:
+        for exercise in shader.report.exercises:
+            for k, check in enumerate(exercise.checks, 1):
+                yield shader.name, shader.report, exercise, k, check
+
+
+def _exercise_label(result: SubmissionReport, name: str, exercise: ExerciseResult) -> str:
+    label = f"Exercise {exercise.exercise}"
+    return f"{label} ({name})" if name and len(result.shaders) > 1 else label
+
+
+def _not_run(report: Report) -> str:
+    """Why a check was not run, with the compile log where there is one."""
+    if report.status == STATUS_COMPILE_ERROR and not report.compile.ok:
+        lines = ["The shader does not compile or link."]
+        if report.compile.explanation:
+            lines.append(report.compile.explanation)
+        for error in report.compile.errors:
+            where = f"line {error['line']}: " if error.get("line") else ""
+            lines.append(f"{where}{error['message']}")
+            if error.get("text"):
+                lines.append(f"    {error['text']}")
+        if (
+            not report.compile.errors
+            and report.compile.log
+            and report.compile.log != report.compile.explanation
+        ):
+            lines.append(report.compile.log)
+        return "\n".join(lines)
+    return ""
+
+
+def check_feedback(report: Report, exercise: ExerciseResult, check: CheckResult) -> str:
+    """What a student reads for one check: the feedback, the likely mistake, or the compile log."""
+    if exercise.status != STATUS_GRADED:
+        return _not_run(report) or check.message
+    if check.passed:
+        return "Passed."
+    lines = [check.message]
+    if exercise.mistake is not None:
+        lines.append(f"Likely mistake: {exercise.mistake.title}. {exercise.mistake.message}")
+    return "\n".join(line for line in lines if line)
+
+
+def _findings(report: Report) -> list[str]:
+    return [f.message for f in report.findings]
+
+
+# ---- Gradescope ----------------------------------------------------------------------------
+
+
+def to_gradescope(result: Graded, *, visibility: str = "visible") -> dict[str, Any]:
+    """Gradescope's results.json: one test per check, the whole text report as the output."""
+    if visibility not in GRADESCOPE_VISIBILITY:
+        raise ValueError(f"visibility must be one of {', '.join(GRADESCOPE_VISIBILITY)}")
+    result = _submission(result)
+    tests = []
+    for name, report, exercise, k, check in _checks(result):
+        tests.append(
+            {
+                "name": f"{_exercise_label(result, name, exercise)}: {check.title}",
+                "number": f"{exercise.exercise}.{k}",
+                "score": check.score,
+                "max_score": check.max_score,
+                "status": "passed" if check.passed else "failed",
+                "output": check_feedback(report, exercise, check),
+                "tags": [f"exercise {exercise.exercise}", check.name],
+                "visibility": visibility,
+            }
+        )
+    return {
+        "score": result.score,
+        "execution_time": round(result.seconds, 3),
+        "output": result.to_text(),
+        "output_format": "text",
+        "test_output_format": "text",
+        "visibility": visibility,
+        "tests": tests,
+    }
+
+
+def gradescope_failure(message: str) -> dict[str, Any]:
+    """results.json for a grading that could not run at all (no shader found, the grader broke):
+    no points, and the reason where the student sees it."""
+    return {"score": 0.0, "execution_time": 0, "output": message, "visibility": "visible", "tests": []}
+
+
+# ---- PrairieLearn --------------------------------------------------------------------------
+
+
+def _data_url(pixels: np.ndarray) -> str:
+    return "data:image/png;base64," + base64.b64encode(to_png(pixels)).decode("ascii")
+
+
+def _shrink(pixels: np.ndarray, factor: int) -> np.ndarray:
+    if factor == 1:
+        return pixels
+    h, w = pixels.shape[:2]
+    size = (max(1, w // factor), max(1, h // factor))
+    return np.asarray(Image.fromarray(pixels, "RGB").resize(size, Image.Resampling.BOX))
+
+
+_PICTURE = re.compile(r"^(?:(?P<prefix>.+)_)?ex(?P<n>\d+)_(?P<kind>student|reference|difference)$")
+_PICTURE_LABEL = {"student": "your render", "reference": "reference", "difference": "difference"}
+
+
+def _pictures(result: SubmissionReport) -> list[tuple[str, np.ndarray]]:
+    """(label, pixels), the exercises that lost points first, so that they are the last dropped."""
+    lost = {e.exercise for s in result.shaders for e in s.report.exercises if e.score < e.max_score}
+    order = {"student": 0, "reference": 1, "difference": 2}
+    found = []
+    for key, pixels in result.images.items():
+        match = _PICTURE.match(key)
+        if match is None:
+            continue
+        n = int(match["n"])
+        prefix = f"{match['prefix']}: " if match["prefix"] else ""
+        label = f"{prefix}Exercise {n}: {_PICTURE_LABEL[match['kind']]}"
+        found.append(((n not in lost, n, order[match["kind"]], key), label, pixels))
+    return [(label, pixels) for _, label, pixels in sorted(found, key=lambda f: f[0])]
+
+
+def _size(data: dict[str, Any]) -> int:
+    return len(json.dumps(data).encode("utf-8"))
+
+
+def to_prairielearn(result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES) -> dict[str, Any]:
+    """PrairieLearn's external-grader results. The pictures are downscaled, then dropped (those
+    of exercises with full marks first), until the file fits in `max_bytes`."""
+    result = _submission(result)
+    tests = []
+    for name, report, exercise, _, check in _checks(result):
+        tests.append(
+            {
+                "name": f"{_exercise_label(result, name, exercise)}: {check.title}",
+                "description": exercise.title,
+                "points": check.score,
+                "max_points": check.max_score,
+                "message": check_feedback(report, exercise, check),
+                "output": "",
+            }
+        )
+    score = result.score / result.max_score if result.max_score else 0.0
+    summary = [f"{result.score:g} / {result.max_score:g} points"]
+    for shader in result.shaders:
+        summary.extend(_findings(shader.report))
+        if not shader.report.compile.ok:
+            summary.append(f"{shader.name or 'The shader'}: {_not_run(shader.report)}")
+    data: dict[str, Any] = {
+        "gradable": result.gradable,
+        "score": min(1.0, max(0.0, round(score, 4))),
+        "message": "\n".join(summary),
+        "output": result.to_text(),
+        "tests": tests,
+        "images": [],
+    }
+    return _fit(data, _pictures(result), max_bytes)
+
+
+def _fit(data: dict[str, Any], pictures: list[tuple[str, np.ndarray]], max_bytes: int) -> dict[str, Any]:
+    for factor in (1, 2, 4):
+        data["images"] = [{"label": label, "url": _data_url(_shrink(p, factor))} for label, p in pictures]
+        if _size(data) <= max_bytes:
+            return data
+    while data["images"] and _size(data) > max_bytes:
+        data["images"].pop()
+    if _size(data) > max_bytes:
+        # Only a pathological report gets here (megabytes of compile log): keep the scores.
+        data["output"] = ""
+        for test in data["tests"]:
+            test["message"] = test["message"][:500]
+        data["message"] = data["message"][:2000]
+    return data
+
+
+# ---- JUnit ---------------------------------------------------------------------------------
+
+
+@dataclass
+class JUnitCase:
+    name: str
+    classname: str
+    time: float | None = None
+    failure: tuple[str, str] | None = None
+    """(message, text) of a check that ran and did not hold."""
+    error: tuple[str, str, str] | None = None
+    """(type, message, text) of a check that could not run."""
+    skipped: str | None = None
+    output: str = ""
+
+
+@dataclass
+class JUnitSuite:
+    name: str
+    cases: list[JUnitCase]
+    time: float | None = None
+    properties: dict[str, str] = field(default_factory=dict)
+
+
+# XML 1.0 allows no control characters but tab, newline and carriage return.
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")
+
+
+def _clean(text: str) -> str:
+    return _NOT_XML.sub("\ufffd", text)
+
+
+def _seconds(value: float) -> str:
+    return f"{value:.3f}"
+
+
+def junit_xml(suites: Sequence[JUnitSuite], name: str) -> str:
+    """A <testsuites> document; counts are computed from the cases."""
+    root = ET.Element("testsuites", name=_clean(name))
+    totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
+    total_time = 0.0
+    for suite in suites:
+        counts = {
+            "tests": len(suite.cases),
+            "failures": sum(c.failure is not None for c in suite.cases),
+            "errors": sum(c.error is not None for c in suite.cases),
+            "skipped": sum(c.skipped is not None for c in suite.cases),
+        }
+        element = ET.SubElement(root, "testsuite", name=_clean(suite.name))
+        for key, value in counts.items():
+            element.set(key, str(value))
+            totals[key] += value
+        suite_time = suite.time if suite.time is not None else sum(c.time or 0.0 for c in suite.cases)
+        element.set("time", _seconds(suite_time))
+        total_time += suite_time
+        if suite.properties:
+            properties = ET.SubElement(element, "properties")
+            for key, value in suite.properties.items():
+                ET.SubElement(properties, "property", name=_clean(key), value=_clean(value))
+        for case in suite.cases:
+            item = ET.SubElement(
+                element, "testcase", name=_clean(case.name), classname=_clean(case.classname)
+            )
+            item.set("time", _seconds(case.time or 0.0))
+            if case.skipped is not None:
+                ET.SubElement(item, "skipped", message=_clean(case.skipped))
+            elif case.error is not None:
+                kind, message, text = case.error
+                ET.SubElement(item, "error", message=_clean(message), type=_clean(kind)).text = _clean(text)
+            elif case.failure is not None:
+                message, text = case.failure
+                ET.SubElement(item, "failure", message=_clean(message), type="check").text = _clean(text)
+            if case.output:
+                ET.SubElement(item, "system-out").text = _clean(case.output)
+    for key, value in totals.items():
+        root.set(key, str(value))
+    root.set("time", _seconds(total_time))
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _classname(name: str, exercise: int) -> str:
+    stem = re.sub(r"[^A-Za-z0-9_]+", "_", name.rsplit(".", 1)[0]) if name else ""
+    return f"{stem}.exercise{exercise}" if stem else f"exercise{exercise}"
+
+
+def to_junit(result: Graded, *, name: str = "grader") -> str:
+    """A testsuite per exercise (per shader and exercise), a testcase per check."""
+    result = _submission(result)
+    suites = []
+    for shader in result.shaders:
+        report = shader.report
+        exercises = report.exercises
+        for exercise in exercises:
+            cases = []
+            for check in exercise.checks:
+                case = JUnitCase(
+                    name=check.title,
+                    classname=_classname(shader.name, exercise.exercise),
+                    output=f"{check.score:g} / {check.max_score:g} points",
+                )
+                if exercise.status != STATUS_GRADED:
+                    kind = exercise.status
+                    text = _not_run(report) or check.message
+                    message = text.splitlines()[0] if text else exercise.status
+                    case.error = (kind, message, report.compile.log or text)
+                elif not check.passed:
+                    case.failure = (check.message, check_feedback(report, exercise, check))
+                cases.append(case)
+            properties = {
+                "score": f"{exercise.score:g}",
+                "max_score": f"{exercise.max_score:g}",
+                "status": exercise.status,
+            }
+            if exercise.mistake is not None:
+                properties["likely_mistake"] = exercise.mistake.id
+            label = f"{shader.name}: " if shader.name else ""
+            suites.append(
+                JUnitSuite(f"{label}Exercise {exercise.exercise}: {exercise.title}", cases, None, properties)
+            )
+    total = sum(s.report.timing.get("total", 0.0) for s in result.shaders)
+    if suites and total:
+        # The report times the whole grading, not each check: the time goes to the suites evenly.
+        for suite in suites:
+            suite.time = total / len(suites)
+    return junit_xml(suites, name)
+
+
+# ---- one entry point for the command line ----------------------------------------------------
+
+
+def render(result: Graded, fmt: str) -> str:
+    """The report as the command line prints it in format `fmt` (one of FORMATS)."""
+    result = _submission(result)
+    if fmt == "text":
+        return result.to_text()
+    if fmt == "json":
+        return result.to_json()
+    if fmt == "gradescope":
+        return json.dumps(to_gradescope(result), indent=2)
+    if fmt == "prairielearn":
+        return json.dumps(to_prairielearn(result))
+    raise ValueError(f"unknown format {fmt!r}; the formats are {', '.join(FORMATS)}")
