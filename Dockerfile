@@ -28,13 +28,12 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 WORKDIR /app
 # What the grader needs at run time (the same files as the Gradescope bundle's), then the
 # README's set-up: apt installs libegl1 libegl-mesa0 libgl1-mesa-dri, pip the package into .venv.
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py README.md ./
 COPY scripts/setup.sh scripts/setup.sh
 COPY grader grader
 COPY scenes scenes
 COPY reference_shaders reference_shaders
 COPY examples examples
-COPY tests/golden tests/golden
 RUN bash scripts/setup.sh --runtime \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin grader \

@@ -12,13 +12,16 @@ import click
 from tqdm import tqdm
 
 from grader.errors import GraderError, UsageError
-from grader.grading.exercises import load_exercises, select
+from grader.grading.exercises import select
 from grader.grading.pool import WorkerPool
 from grader.report.catalog import catalog
 from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, render, to_junit
 from grader.report.images import save_images
+from grader.report.records import format_points
 from grader.settings import Settings
-from grader.submission.discover import find_submission, grade_submission, load_widget_file
+from grader.submission.files import HandIn
+from grader.submission.widget import load_widget_file
+from grader.submit import grade_submission
 
 
 class _Usage(click.UsageError):
@@ -127,13 +130,11 @@ def grade(
     below --min-score, 2 for a usage error."""
     settings = _settings(seed, model, time_limit)
     try:
-        known = load_exercises(settings.scenes_dir, settings.reference_dir)
-        select(known, list(exercises) or None)
-        submission = find_submission(shader, known, exercises)
+        handed_in = HandIn.from_path(shader, settings.max_source_bytes)
         values = load_widget_file(widget) if widget is not None else None
         pictures = images is not None or fmt == "prairielearn"
         with WorkerPool(settings, jobs=1, warm=False) as pool:
-            result = grade_submission(submission, pool, widget=values, images=pictures)
+            result = grade_submission(handed_in, pool, exercises=exercises, widget=values, images=pictures)
     except UsageError as exc:
         raise _Usage(str(exc)) from None
     _emit(render(result, fmt), out)
@@ -143,7 +144,8 @@ def grade(
         save_images(result.images, images)
     if min_score is not None and result.score < _passing(min_score, result.max_score):
         click.echo(
-            f"grader: {result.score:g} / {result.max_score:g} points is below --min-score {min_score}",
+            f"grader: {format_points(result.score)} / {format_points(result.max_score)} points "
+            f"is below --min-score {min_score}",
             err=True,
         )
         sys.exit(1)
@@ -197,7 +199,9 @@ def batch(
 ) -> None:
     """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
     for all six, and widget.json)."""
-    from grader.batch import discover_class, grade_class, known_exercises, results_csv, results_json
+    from grader.batch import discover_class, grade_class
+    from grader.report.classes import results_csv, results_json
+    from grader.submit import exercise_table
 
     settings = _settings(seed, model, time_limit)
     try:
@@ -210,7 +214,7 @@ def batch(
         WorkerPool(settings, jobs=jobs) as pool,
     ):
         results = grade_class(students, pool, seed=seed, progress=bar.update)
-    out.write_text(results_csv(results, known_exercises(settings)), encoding="utf-8")
+    out.write_text(results_csv(results, sorted(exercise_table(settings))), encoding="utf-8")
     if json_out is not None:
         json_out.write_text(results_json(results) + "\n", encoding="utf-8")
 

@@ -9,8 +9,14 @@ from pathlib import Path
 from grader.errors import UsageError
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SCENES = PROJECT_ROOT / "scenes"
-DEFAULT_REFERENCE_SHADERS = PROJECT_ROOT / "reference_shaders"
+"""The checkout this package runs from (its parent folder; site-packages when installed as a wheel)."""
+PACKAGED_DATA = Path(__file__).resolve().parent / "_data"
+"""Where a wheel carries the project's scenes/ and reference_shaders/ (setup.py copies them in)."""
+DATA_ROOT = PACKAGED_DATA if (PACKAGED_DATA / "scenes").is_dir() else PROJECT_ROOT
+"""The one place the data is read from: the wheel's copy when there is one, else the checkout's
+top-level folders (an editable install, or PYTHONPATH=checkout as the Gradescope bundle runs)."""
+DEFAULT_SCENES = DATA_ROOT / "scenes"
+DEFAULT_REFERENCE_SHADERS = DATA_ROOT / "reference_shaders"
 DEFAULT_SEED = 20261215
 IMAGE_COMPARES = ("tolerant", "exact", "mean")
 

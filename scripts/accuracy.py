@@ -5,7 +5,7 @@
 - the oracle's agreement with the reference shaders, per exercise;
 - the mutation score per exercise (the same run as `grader mutants`);
 - how many samples each variant leaves out as too sensitive to judge;
-- how often the grader names the right mistake on the corpus in tests/shaders/.
+- how often the grader names the right mistake on the corpus in scenes/corpus/.
 """
 
 from __future__ import annotations
@@ -94,11 +94,11 @@ def mutation(grader: Grader) -> list[str]:
 
 
 def naming(grader: Grader) -> tuple[list[str], str]:
-    corpus = tomllib.loads((ROOT / "tests" / "shaders" / "corpus.toml").read_text())["shader"]
+    corpus = tomllib.loads((ROOT / "scenes" / "corpus" / "corpus.toml").read_text())["shader"]
     rows = ["| shader | exercise | expected | named | right |", "|---|---|---|---|---|"]
     right = total = 0
     for entry in (e for e in corpus if e["expect"] == "mistake"):
-        path = ROOT / "tests" / "shaders" / entry["file"]
+        path = ROOT / "scenes" / "corpus" / entry["file"]
         report = grader.grade(
             decode_source(path.read_bytes(), path.name), entry["exercises"], parse_widget(entry.get("widget"))
         )
@@ -169,7 +169,7 @@ grazing lights, a light on a vertex, zero-length normals) are where samples get 
 
 ## Mistakes named
 
-On the corpus of student-like shaders with one mistake each (`tests/shaders/corpus.toml`), the
+On the corpus of student-like shaders with one mistake each (`scenes/corpus/corpus.toml`), the
 name the grader gives is the right one **{named}** of the time. A compile error counts as named
 when the report's status is `compile_error`; an endless loop when it is `timeout`. Where two
 mistakes give the same outputs (reflect(L, N) and a flipped V both negate R.V), both are named.

@@ -1,6 +1,6 @@
 """Load test of the grading service over loopback (not a unit test).
 
-N concurrent clients send a mix of correct, wrong and looping shaders from tests/shaders/ to
+N concurrent clients send a mix of correct, wrong and looping shaders from scenes/corpus/ to
 POST /grade, honouring 503 + Retry-After, and the script reports throughput and latency and checks
 that every request got an answer. It starts its own service on a free port of 127.0.0.1 unless
 --url names one that is already running (which must be on the loopback too). Bounded: at most
@@ -32,7 +32,7 @@ from urllib.parse import urlparse
 import httpx
 
 ROOT = Path(__file__).resolve().parent.parent
-SHADERS = ROOT / "tests" / "shaders"
+SHADERS = ROOT / "scenes" / "corpus"
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Grading throughput of one core: one Grader in one process grades the corpus of student-like
-shaders (tests/shaders/corpus.toml) as new submissions, and prints seconds per submission and
+shaders (scenes/corpus/corpus.toml) as new submissions, and prints seconds per submission and
 submissions per core-second.
 
     .venv/bin/python scripts/throughput.py            # 3 rounds over the corpus
@@ -51,7 +51,7 @@ def main() -> int:
 
     from grader import Grader, Settings, decode_source, parse_widget
 
-    corpus = tomllib.loads((ROOT / "tests" / "shaders" / "corpus.toml").read_text(encoding="utf-8"))["shader"]
+    corpus = tomllib.loads((ROOT / "scenes" / "corpus" / "corpus.toml").read_text(encoding="utf-8"))["shader"]
     final_widget = json.loads((ROOT / "examples" / "final" / "widget.json").read_text(encoding="utf-8"))
     final = (ROOT / "reference_shaders" / "ex6.vert").read_text(encoding="utf-8")
     counter = 0
@@ -71,7 +71,7 @@ def main() -> int:
         rows: dict[str, list[tuple[float, float, int]]] = {k: [] for k in KINDS}
         for _ in range(args.rounds):
             for entry in corpus:
-                text = (ROOT / "tests" / "shaders" / entry["file"]).read_text(encoding="utf-8")
+                text = (ROOT / "scenes" / "corpus" / entry["file"]).read_text(encoding="utf-8")
                 widget = parse_widget(entry.get("widget") or None)
                 wall, cpu = time.perf_counter(), time.process_time()
                 grader.grade(decode_source(unique(text).encode(), entry["file"]), entry["exercises"], widget)

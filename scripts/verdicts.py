@@ -1,4 +1,4 @@
-"""Prints the verdicts of the reference shaders and of the corpus in tests/shaders/ as JSON:
+"""Prints the verdicts of the reference shaders and of the corpus in scenes/corpus/ as JSON:
 per shader and exercise, the score, the checks that failed and the mistake named. Two runs on
 two drivers can then be compared line by line:
 
@@ -22,15 +22,15 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def verdicts() -> dict[str, Any]:
-    corpus = tomllib.loads((ROOT / "tests" / "shaders" / "corpus.toml").read_text())["shader"]
+    corpus = tomllib.loads((ROOT / "scenes" / "corpus" / "corpus.toml").read_text())["shader"]
     cases = [
         (f"reference_shaders/ex{n}.vert", ROOT / "reference_shaders" / f"ex{n}.vert", [n], CORRECT_WIDGET)
         for n in range(1, 7)
     ]
     cases += [
         (
-            f"tests/shaders/{e['file']}",
-            ROOT / "tests" / "shaders" / e["file"],
+            f"scenes/corpus/{e['file']}",
+            ROOT / "scenes" / "corpus" / e["file"],
             e["exercises"],
             e.get("widget"),
         )

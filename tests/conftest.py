@@ -1,5 +1,5 @@
 """Shared fixtures: one EGL context (one Grader) for the whole session, as moderngl's own tests
-do, and the corpus of student-like shaders in tests/shaders/."""
+do, and the corpus of student-like shaders in scenes/corpus/."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import pytest
 from grader import Grader, Report, Settings, Widget, decode_source, parse_widget
 
 ROOT = Path(__file__).resolve().parent.parent
-SHADERS = ROOT / "tests" / "shaders"
+SHADERS = ROOT / "scenes" / "corpus"
 REFERENCES = ROOT / "reference_shaders"
 BLUE_PLASTIC = {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100}
 FULL_WIDGET = {"floor_wall_material": BLUE_PLASTIC, "key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]}}
@@ -89,3 +89,9 @@ def class_zip(students: dict[str, dict[str, bytes]], root: str = "") -> bytes:
             for name, data in files.items():
                 archive.writestr(f"{root}{student}/{name}", data)
     return buffer.getvalue()
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--update-reports", action="store_true", help="Save the reports tests/test_saved_reports.py compares."
+    )

@@ -16,18 +16,10 @@ import pytest
 
 from conftest import REFERENCES, ROOT, SHADERS
 from grader import InvalidClass, Settings
-from grader.batch import (
-    StudentResult,
-    StudentWork,
-    ZipLimits,
-    discover_class,
-    plan_student,
-    read_class_zip,
-    results_csv,
-    results_json,
-    student_result,
-)
-from grader.report.records import CompileResult, ExerciseResult, Report
+from grader.batch import StudentWork, ZipLimits, discover_class, plan_student, read_class_zip
+from grader.report.classes import StudentResult, results_csv, results_json, student_result
+from grader.report.records import CompileResult, ExerciseResult, Report, SubmissionReport
+from grader.submit import exercise_table, prepare_plan
 
 EXERCISES = [1, 2, 3, 4, 5, 6]
 LIMIT = 256 * 1024
@@ -37,55 +29,6 @@ WIDGET = {"key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]}}
 
 def plan(files: dict[str, bytes], student: str = "ana") -> StudentWork:
     return plan_student(student, files, EXERCISES, LIMIT)
-
-
-def test_exercise_files_are_graded_for_their_exercise():
-    work = plan({"ex2.vert": SHADER, "EX5.VERT": SHADER, "notes.txt": b"hi"})
-    assert [(f.name, f.exercises) for f in work.files] == [("ex2.vert", (2,)), ("EX5.VERT", (5,))]
-    assert work.problems == ()
-
-
-def test_a_lone_shader_is_graded_for_all_six():
-    work = plan({"phong.vert": SHADER})
-    assert [(f.name, f.exercises) for f in work.files] == [("phong.vert", (1, 2, 3, 4, 5, 6))]
-
-
-def test_a_lone_shader_beside_exercise_files_covers_the_rest():
-    work = plan({"ex1.vert": SHADER, "final.vert": SHADER})
-    assert [(f.name, f.exercises) for f in work.files] == [
-        ("ex1.vert", (1,)),
-        ("final.vert", (2, 3, 4, 5, 6)),
-    ]
-
-
-def test_the_widget_applies_to_all_the_students_files():
-    work = plan({"ex3.vert": SHADER, "ex6.vert": SHADER, "widget.json": json.dumps(WIDGET).encode()})
-    assert work.widget == {"key_moves": {"K": [-0.1, 0.0, 0.0], "L": [0.1, 0.0, 0.0]}}
-    assert all(job.widget == work.widget for job in work.jobs())
-
-
-@pytest.mark.parametrize(
-    ("files", "graded", "words"),
-    [
-        ({}, [], "no .vert file"),
-        ({"a.vert": SHADER, "b.vert": SHADER}, [], "cannot tell which shader to grade among a.vert, b.vert"),
-        ({"ex9.vert": SHADER}, [], "there is no exercise 9"),
-        ({"ex1.vert": b"", "ex2.vert": SHADER}, ["ex2.vert"], "ex1.vert is empty"),
-        ({"ex1.vert": b"\x00\x01\x02"}, [], "binary"),
-        ({"ex1.vert": "caf\u00e9".encode("latin-1")}, [], "not UTF-8"),
-        ({"ex1.vert": b"x" * (LIMIT + 1)}, [], "larger than the limit"),
-        (
-            {"ex1.vert": SHADER, "widget.json": b"{oops"},
-            ["ex1.vert"],
-            "widget.json: the widget values are not",
-        ),
-        ({"ex1.vert": SHADER, "widget.json": b'{"colour": 1}'}, ["ex1.vert"], "unknown key 'colour'"),
-    ],
-)
-def test_broken_files_are_named_and_the_rest_graded(files, graded, words):
-    work = plan(files)
-    assert [f.name for f in work.files] == graded
-    assert any(words in p for p in work.problems), work.problems
 
 
 def test_work_survives_a_round_trip_through_json():
@@ -128,7 +71,31 @@ def test_a_zip_in_the_class_layout_or_inside_one_folder():
             ("ana", ["ex1.vert"]),
             ("bob", ["final.vert"]),
         ]
-        assert students[1].widget["key_moves"]["K"] == [-0.1, 0.0, 0.0]
+        assert students[1].plan.widget["key_moves"]["K"] == [-0.1, 0.0, 0.0]
+
+
+def test_students_whose_files_sit_in_sub_folders_are_found():
+    data = make_zip(
+        {
+            "bob/shaders/basicLlumShader.vert": SHADER,
+            "carol/src/ex1.vert": SHADER,
+            "dan/notes.txt": b"nothing to grade",
+        }
+    )
+    students = read_class_zip(data, Settings())
+    assert [(s.student, [(f.name, f.exercises) for f in s.files]) for s in students] == [
+        ("bob", [("shaders/basicLlumShader.vert", tuple(EXERCISES))]),
+        ("carol", [("src/ex1.vert", (1,))]),
+        ("dan", []),
+    ]
+    assert students[2].problems == ("no .vert file",)
+
+
+def test_work_stored_by_an_earlier_version_is_read():
+    old = {"student": "ana", "files": [{"name": "ex1.vert", "exercises": [1], "text": "x"}], "widget": {}}
+    work = StudentWork.from_dict({**old, "problems": ["b.vert is empty"]})
+    assert [(f.name, f.exercises, f.text) for f in work.files] == [("ex1.vert", (1,), "x")]
+    assert work.problems == ("b.vert is empty",)
 
 
 def test_a_zip_skips_links_folders_and_metadata():
@@ -172,7 +139,7 @@ def test_a_zip_bomb_inflates_no_further_than_the_shader_limit():
     bomb = make_zip({"ana/ex1.vert": b"\0" * (64 * 1024 * 1024)})  # 64 MB of zeros in ~64 KB
     assert len(bomb) < 200 * 1024
     (student,) = read_class_zip(bomb, Settings())
-    assert student.files == () and "larger than the limit" in student.problems[0]
+    assert student.files[0].text is None and "larger than the limit" in student.files[0].problem
 
 
 def report(scores: dict[int, float], status: str = "graded") -> Report:
@@ -185,14 +152,21 @@ def report(scores: dict[int, float], status: str = "graded") -> Report:
     )
 
 
+def graded(work: StudentWork, reports: list[Report | None]) -> SubmissionReport:
+    """A student's SubmissionReport as the submission path makes it from their jobs' reports."""
+    return prepare_plan(work.plan, exercise_table(Settings())).finish(reports)
+
+
 def test_rows_csv_and_json():
     ana = plan({"ex1.vert": SHADER, "final.vert": SHADER})
     bob = plan({"ex2.vert": SHADER, "ex7.vert": SHADER}, "bob")
     cid = plan({"ex1.vert": b""}, "cid")
     rows = [
-        student_result(ana, [report({1: 10.0}), report({n: 5.0 for n in range(2, 7)})], EXERCISES),
-        student_result(bob, [report({2: 0.0}, "compile_error")], EXERCISES),
-        student_result(cid, [], EXERCISES),
+        student_result(
+            "ana", graded(ana, [report({1: 10.0}), report({n: 5.0 for n in range(2, 7)})]), EXERCISES
+        ),
+        student_result("bob", graded(bob, [report({2: 0.0}, "compile_error")]), EXERCISES),
+        student_result("cid", graded(cid, [None]), EXERCISES),
     ]
     assert rows[0].total == 35 and rows[0].status == "graded" and rows[0].message == ""
     assert rows[1].status == "compile_error"

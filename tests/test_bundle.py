@@ -32,7 +32,9 @@ def test_bundle_holds_the_scripts_and_the_grader(bundle):
         infos = {i.filename: i for i in archive.infolist()}
         run = archive.read("run_autograder").decode()
         setup = archive.read("setup.sh").decode()
-    for name in ("setup.sh", "run_autograder", "pyproject.toml", "grader/grading/grader.py", "scripts/setup.sh"):
+    expected = ("setup.sh", "run_autograder", "pyproject.toml", "grader/grading/grader.py")
+    expected += ("scripts/setup.sh",)
+    for name in expected:
         assert name in infos
     assert "scenes/scene.toml" in infos and "reference_shaders/ex6.vert" in infos
     assert not [n for n in infos if "__pycache__" in n or n.endswith(".pyc")]

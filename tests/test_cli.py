@@ -77,7 +77,7 @@ def test_an_oversized_shader_is_a_usage_error(tmp_path):
     big = tmp_path / "big.vert"
     big.write_text("#version 330 core\n" + "// padding\n" * 30000)
     result = run("grade", str(big))
-    assert result.returncode == 2 and "the limit is 262144 bytes" in result.stderr
+    assert result.returncode == 2 and "larger than the limit of 262144 bytes" in result.stderr
 
 
 def test_a_hanging_draw_is_killed_and_answered(tmp_path):

@@ -1,4 +1,4 @@
-"""The corpus of student-like shaders in tests/shaders: correct rewrites get full marks;
+"""The corpus of student-like shaders in scenes/corpus: correct rewrites get full marks;
 shaders with one mistake lose at least a tenth of the exercise's points and are told which."""
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ from conftest import ROOT
 from grader import SceneError, Settings
 from grader.engine.scene import OBJECTS, Scene
 from grader.grading.compare import sample_mask, stable_mask
-from grader.grading.exercises import load_exercises, variant_states
+from grader.grading.exercises import load_exercises
+from grader.grading.variants import variant_states
 
 SCENES = ROOT / "scenes"
 EXERCISES = load_exercises(SCENES, ROOT / "reference_shaders")

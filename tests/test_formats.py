@@ -25,8 +25,7 @@ from grader.report.formats import (
     to_junit,
     to_prairielearn,
 )
-from grader.report.records import CheckResult, CompileResult, ExerciseResult
-from grader.submission.discover import GradedShader, SubmissionReport
+from grader.report.records import CheckResult, CompileResult, ExerciseResult, GradedShader, SubmissionReport
 
 SCHEMA = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "junit.xsd")
 GRADER = [sys.executable, "-m", "grader.cli"]
@@ -52,11 +51,13 @@ def reports(grader) -> dict[str, Report]:
 @pytest.fixture(scope="module")
 def folder(reports) -> SubmissionReport:
     return SubmissionReport(
-        [GradedShader("ex1.vert", reports["broken"]), GradedShader("ex2.vert", reports["mistake"])],
+        [
+            GradedShader("ex1.vert", (1,), reports["broken"]),
+            GradedShader("ex2.vert", (2,), reports["mistake"]),
+        ],
         widget="widget.json",
+        single=False,
         seconds=1.25,
-        is_folder=True,
-        images=dict(reports["mistake"].images),
     )
 
 

@@ -9,9 +9,10 @@ from concurrent.futures import Future
 from typing import Any
 
 from grader import Settings
-from grader.batch import StudentResult, plan_student
-from grader.grading.pool import GradeJob
+from grader.batch import plan_student
+from grader.grading.job import GradeJob
 from grader.jobs.store import DONE, QUEUED, BatchRunner, JobStatus, JobStore
+from grader.report.classes import StudentResult
 from grader.report.records import CompileResult, ExerciseResult, Report
 
 EXERCISES = [1, 2, 3, 4, 5, 6]

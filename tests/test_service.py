@@ -29,7 +29,10 @@ from conftest import REFERENCES, SHADERS, class_zip, reference
 from grader import Settings, decode_source
 from grader.grading.pool import GradeJob
 from grader.report.records import CheckResult, CompileResult, ExerciseResult, Report
-from grader.service.app import ServiceBusy, ServiceSettings, _Service, create_app, widget_from_form
+from grader.service import ServiceSettings, create_app
+from grader.service.errors import ServiceBusy
+from grader.service.forms import widget_from_form
+from grader.service.state import Service as _Service
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

@@ -5,21 +5,28 @@ and rendering to an offscreen image.
 Headless EGL has no default framebuffer, so an FBO is bound before every draw, transform
 feedback included (without one, draws fail with GL_INVALID_FRAMEBUFFER_OPERATION and read back
 zeros). moderngl objects are released explicitly; nothing relies on garbage collection.
+
+GLContext satisfies grader.engine.protocol.Engine[Program]. The plain data it shares with the numpy
+fake (Draw, Interface, ShaderBuildError, CompilerMessage, VARYINGS) lives in protocol.py and is
+re-exported here for the modules that import it from gl.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from functools import wraps
 from typing import Any, TypeVar
 
 import moderngl
 import numpy as np
 
+from grader.engine.protocol import VARYINGS as VARYINGS
+from grader.engine.protocol import CompilerMessage as CompilerMessage
+from grader.engine.protocol import Draw as Draw
+from grader.engine.protocol import Interface as Interface
+from grader.engine.protocol import ShaderBuildError as ShaderBuildError
 from grader.errors import GLError
 
 FRAGMENT_SHADER = """#version 330 core
@@ -30,47 +37,7 @@ void main() {
 }
 """
 
-VARYINGS = ("fcolor", "gl_Position")
 _FLOATS_PER_VERTEX = 3 + 4
-
-# Mesa writes "0:12(5): error: ...", NVIDIA "0(12) : error C1008: ...".
-_LOG_LINE = re.compile(r"^\s*\d+[:(](?P<line>\d+)\)?(?:\((?P<col>\d+)\))?\s*:\s*(?P<text>.*)$")
-
-
-@dataclass(frozen=True)
-class CompilerMessage:
-    line: int | None
-    text: str
-
-
-class ShaderBuildError(Exception):
-    """The student's shader did not compile or link: a result, carried up to the report."""
-
-    def __init__(self, stage: str, log: str) -> None:
-        super().__init__(log)
-        self.stage = stage  # "compile" or "link"
-        self.log = log
-
-    @property
-    def messages(self) -> list[CompilerMessage]:
-        found = []
-        for raw in self.log.splitlines():
-            match = _LOG_LINE.match(raw)
-            if match:
-                found.append(CompilerMessage(int(match["line"]), match["text"].strip()))
-            elif raw.strip().startswith("error"):
-                found.append(CompilerMessage(None, raw.strip()))
-        return found
-
-
-@dataclass(frozen=True)
-class Interface:
-    """What a linked program reads: active attributes and uniforms, by name."""
-
-    attributes: Mapping[str, int]  # name -> number of components
-    attribute_types: Mapping[str, str]  # name -> moderngl shape ('f', 'i', 'd', 'u')
-    uniforms: Mapping[str, int]  # name -> number of float components (3 vec3, 9 mat3, 16 mat4)
-    uniform_arrays: Mapping[str, int]  # name -> array length
 
 
 class Program:
@@ -145,15 +112,6 @@ class Geometry:
             buffer.release()
         self._buffers.clear()
         self._generation += 1
-
-
-@dataclass(frozen=True)
-class Draw:
-    """One object drawn with one program: its per-vertex arrays and its uniforms."""
-
-    attributes: Mapping[str, np.ndarray]  # name -> (n, k) float32
-    uniforms: Mapping[str, np.ndarray]
-    vertex_count: int
 
 
 _F = TypeVar("_F", bound=Callable[..., Any])

@@ -1,22 +1,24 @@
-"""Grading in worker processes, never in the caller's: each worker makes its own EGL context
-after it starts (a context must never exist before a fork), keeps a warm Grader across jobs, and
-is killed and replaced when a job runs past its wall-clock limit or crashes."""
+"""Runners: where gradings run. `WorkerPool` grades in worker processes, never in the caller's:
+each worker makes its own EGL context after it starts (a context must never exist before a
+fork), keeps a warm Grader across jobs, and is killed and replaced when a job runs past its
+wall-clock limit or crashes. `LocalRunner` grades in this process, for trusted code (the
+selftest's references) and tests."""
 
 from __future__ import annotations
 
 import multiprocessing
 import os
 import resource
+from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from pebble import ProcessExpired, ProcessPool
 
 from grader.grading.exercises import load_exercises, select
-from grader.report.records import STATUS_ERROR, STATUS_TIMEOUT, CompileResult, Finding, Report
+from grader.grading.job import GradeJob
+from grader.report.records import STATUS_ERROR, STATUS_TIMEOUT, Finding, Report
 from grader.settings import Settings
-from grader.submission.source import Source
 from grader.submission.widget import parse_widget
 
 # Time a worker gets past the grading's own deadline before it is killed: the deadline is
@@ -24,15 +26,17 @@ from grader.submission.widget import parse_widget
 KILL_GRACE_S = 5.0
 
 
-@dataclass(frozen=True)
-class GradeJob:
-    """Everything one grading needs, in picklable form."""
+class Runner(Protocol):
+    """What the submission path needs of a place to grade: a WorkerPool, a LocalRunner, or a
+    fake in tests."""
 
-    source: Source
-    exercises: tuple[int, ...] = ()
-    widget: dict[str, Any] = field(default_factory=dict)
-    seed: int | None = None
-    images: bool = False
+    settings: Settings
+
+    def submit(self, job: GradeJob) -> Future[Any]: ...
+
+    def result(self, job: GradeJob, future: Future[Any]) -> Report:
+        """The job's report, a timeout or a crashed worker included; never raises."""
+        ...
 
 
 _grader: Any = None
@@ -48,9 +52,20 @@ def _start_worker(settings: Settings, warm: bool = True) -> None:
         # A shader that makes the driver allocate without end fails here, not the machine.
         limit = settings.worker_memory_mb * 1024 * 1024
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    cache = settings.scenes_dir.parent / ".cache" / "mesa"
-    cache.mkdir(parents=True, exist_ok=True)
-    os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(cache))
+    if "MESA_SHADER_CACHE_DIR" not in os.environ:
+        # The user's cache, never the package's folder (site-packages when installed); none
+        # where it cannot be written.
+        base = os.environ.get("XDG_CACHE_HOME", "")
+        if not os.path.isabs(base):
+            base = os.path.join(os.path.expanduser("~"), ".cache")
+        cache = os.path.join(base, "grader", "mesa")
+        try:
+            if os.path.isabs(cache):
+                os.makedirs(cache, exist_ok=True)
+                if os.access(cache, os.W_OK | os.X_OK):
+                    os.environ["MESA_SHADER_CACHE_DIR"] = cache
+        except OSError:
+            pass
     _grader = Grader(settings)
     if warm:
         _grader.warm()
@@ -62,9 +77,7 @@ def _run_job(job: GradeJob) -> Report:
         _start_worker(_settings, warm=False)
     assert _grader is not None
     try:
-        return _grader.grade(
-            job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
-        )
+        return grade_job(_grader, job)
     except Exception:
         # A grader or driver fault: its GL state cannot be trusted, so the context goes.
         _grader.close()
@@ -72,20 +85,34 @@ def _run_job(job: GradeJob) -> Report:
         raise
 
 
+def grade_job(grader: Any, job: GradeJob) -> Report:
+    """Runs one job on a Grader."""
+    return grader.grade(
+        job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
+    )
+
+
 def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:
     """The answer for a job whose worker was killed or died: every exercise at 0, saying why."""
     exercises = select(
         load_exercises(settings.scenes_dir, settings.reference_dir), list(job.exercises) or None
     )
-    results = [e.ungraded(message, status) for e in exercises]
-    return Report(
-        score=0.0,
-        max_score=sum(e.max_score for e in exercises),
-        status=status,
-        compile=CompileResult(ok=True),
-        exercises=results,
+    return Report.failed(
+        [e.ungraded(message, status) for e in exercises],
+        status,
         findings=[Finding(status, message)],
         seed=settings.seed if job.seed is None else job.seed,
+    )
+
+
+def grader_fault(settings: Settings, job: GradeJob, exc: Exception) -> Report:
+    """The answer for a job the grader itself failed on (a bug, not the student's doing)."""
+    return failure_report(
+        settings,
+        job,
+        STATUS_ERROR,
+        f"The grader failed on this submission ({type(exc).__name__}: {exc}). It was not "
+        "graded; please report this.",
     )
 
 
@@ -138,13 +165,7 @@ class WorkerPool:
                 "e.g. the driver crashed or memory ran out. The shader was not graded.",
             )
         except Exception as exc:  # a fault of the grader's own; the worker starts afresh
-            return failure_report(
-                self.settings,
-                job,
-                STATUS_ERROR,
-                f"The grader failed on this submission ({type(exc).__name__}: {exc}). It was not "
-                "graded; please report this.",
-            )
+            return grader_fault(self.settings, job, exc)
 
     def grade(self, job: GradeJob) -> Report:
         return self.result(job, self.submit(job))
@@ -159,3 +180,26 @@ class WorkerPool:
     def __exit__(self, *exc: object) -> None:
         self._pool.stop()
         self._pool.join()
+
+
+class LocalRunner:
+    """Grades in this process, on one warm Grader, with no process to kill a draw that never
+    returns: for trusted sources (the selftest's references and known mistakes) and tests."""
+
+    def __init__(self, grader: Any) -> None:
+        self.grader = grader
+        self.settings: Settings = grader.settings
+
+    def submit(self, job: GradeJob) -> Future[Any]:
+        future: Future[Any] = Future()
+        try:
+            future.set_result(grade_job(self.grader, job))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+    def result(self, job: GradeJob, future: Future[Any]) -> Report:
+        try:
+            return future.result()
+        except Exception as exc:
+            return grader_fault(self.settings, job, exc)

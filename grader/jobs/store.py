@@ -12,14 +12,12 @@ name) takes its own jobs back at once.
 
 from __future__ import annotations
 
-import json
 import logging
 import socket
 import threading
 import time
 import uuid
-from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, wait
+from collections.abc import Callable, Sequence
 from contextlib import suppress
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
@@ -48,9 +46,11 @@ from sqlalchemy import (
 )
 from sqlalchemy.exc import SQLAlchemyError
 
-from grader.batch import Pool, StudentResult, StudentWork, student_result
-from grader.grading.pool import GradeJob
-from grader.report.records import Report
+from grader.batch import StudentWork, prepare_work
+from grader.grading.pool import Runner
+from grader.report.classes import StudentResult, student_result
+from grader.report.records import SubmissionReport
+from grader.submit import ClassGrading, exercise_table
 
 logger = logging.getLogger(__name__)
 
@@ -265,7 +265,7 @@ class BatchRunner:
     def __init__(
         self,
         store: JobStore,
-        pool: Pool,
+        pool: Runner,
         exercises: Sequence[int],
         in_flight: int,
         owner: str | None = None,
@@ -328,21 +328,10 @@ class BatchRunner:
             return
         self.store.set_state(job_id, RUNNING)
         queue = self.store.pending(job_id)
-        # Copies happen in a class: a shader byte-identical to one already graded or being graded
-        # (same widget values and seed) takes that report.
-        running: dict[Future[Any], tuple[GradeJob, list[tuple[int, int]]]] = {}
-        by_content: dict[tuple[Any, ...], Future[Any]] = {}
-        graded: dict[tuple[Any, ...], Report] = {}
-        students: dict[int, tuple[StudentWork, list[Report | None]]] = {}
-
-        def deliver(position: int, index: int, report: Report) -> None:
-            work, reports = students[position]
-            reports[index] = report
-            if all(r is not None for r in reports):
-                self._finish(job_id, position, work, [r for r in reports if r is not None])
-
+        table = exercise_table(self.pool.settings)
+        grading = ClassGrading(self.pool)  # copies in a class are graded once
         renewed = time.monotonic()
-        while (queue or running) and not self._stop.is_set():
+        while (queue or grading.pending) and not self._stop.is_set():
             if time.monotonic() - renewed > self.lease_s / 3:
                 if not self.store.claim(job_id, self.owner, self.lease_s):
                     # The lease ran out (the database was away for longer) and another replica
@@ -351,40 +340,21 @@ class BatchRunner:
                     return
                 renewed = time.monotonic()
             # Gradings, not students, are counted: a student with six files takes six places.
-            while queue and (not running or len(running) + len(queue[0][1].files) <= self.in_flight):
+            while queue and (
+                not grading.pending or grading.pending + len(queue[0][1].files) <= self.in_flight
+            ):
                 position, work = queue.pop(0)
-                jobs = work.jobs(status.seed)
-                students[position] = (work, [None] * len(jobs))
-                if not jobs:
-                    self._finish(job_id, position, work, [])
-                for index, job in enumerate(jobs):
-                    key = (job.source.text, job.exercises, json.dumps(job.widget, sort_keys=True), job.seed)
-                    if key in graded:
-                        deliver(position, index, graded[key])
-                    elif key in by_content:
-                        running[by_content[key]][1].append((position, index))
-                    else:
-                        by_content[key] = self.pool.submit(job)
-                        running[by_content[key]] = (job, [(position, index)])
-            if not running:
-                continue
-            done, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
-            for future in done:
-                job, places = running.pop(future)
-                report = self.pool.result(job, future)
-                key = (job.source.text, job.exercises, json.dumps(job.widget, sort_keys=True), job.seed)
-                by_content.pop(key, None)
-                if report.status != "timeout":
-                    graded[key] = report
-                for position, index in places:
-                    deliver(position, index, report)
+                grading.add(prepare_work(work, table, status.seed), self._saver(job_id, position, work))
+            grading.wait(timeout=0.5)
         if self._stop.is_set():
-            for future in running:
-                future.cancel()
+            grading.cancel()
             with suppress(SQLAlchemyError):
                 self.store.release(job_id, self.owner)
             return
         self.store.set_state(job_id, DONE)
 
-    def _finish(self, job_id: str, position: int, work: StudentWork, reports: list[Report]) -> None:
-        self.store.save(job_id, position, student_result(work, reports, self.exercises))
+    def _saver(self, job_id: str, position: int, work: StudentWork) -> Callable[[SubmissionReport], None]:
+        def save(report: SubmissionReport) -> None:
+            self.store.save(job_id, position, student_result(work.student, report, self.exercises))
+
+        return save

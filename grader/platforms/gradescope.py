@@ -26,15 +26,25 @@ from pathlib import Path
 from typing import Any
 
 from grader.errors import GraderError, UsageError
-from grader.grading.exercises import load_exercises
 from grader.grading.pool import WorkerPool
 from grader.report.formats import GRADESCOPE_VISIBILITY, gradescope_failure, to_gradescope
+from grader.report.records import format_points
 from grader.settings import PROJECT_ROOT, Settings
-from grader.submission.discover import find_submission, grade_submission
+from grader.submission.files import HandIn
+from grader.submit import grade_submission
 
 ROOT_VARIABLE = "GRADER_AUTOGRADER_ROOT"
-# What the grader needs at run time, relative to the project's root.
-BUNDLED = ("pyproject.toml", "README.md", "grader", "scenes", "reference_shaders", "scripts/setup.sh")
+# What the grader needs at run time, relative to the project's root; scenes/ carries the
+# selftest's goldens (scenes/selftest) and the bench's corpus (scenes/corpus) too.
+BUNDLED = (
+    "pyproject.toml",
+    "setup.py",
+    "README.md",
+    "grader",
+    "scenes",
+    "reference_shaders",
+    "scripts/setup.sh",
+)
 _SKIPPED = {"__pycache__", ".cache"}
 
 SETUP_SH = """#!/usr/bin/env bash
@@ -113,10 +123,9 @@ def run_autograder(
     results = root / "results" / "results.json"
     results.parent.mkdir(parents=True, exist_ok=True)
     try:
-        exercises = load_exercises(settings.scenes_dir, settings.reference_dir)
-        submission = find_submission(root / "submission", exercises)
+        handed_in = HandIn.from_path(root / "submission", settings.max_source_bytes)
         with WorkerPool(settings, jobs=1, warm=False) as pool:
-            data = to_gradescope(grade_submission(submission, pool), visibility=visibility)
+            data = to_gradescope(grade_submission(handed_in, pool), visibility=visibility)
     except UsageError as exc:
         data = gradescope_failure(f"Nothing was graded: {exc}.")
     except GraderError as exc:
@@ -128,7 +137,9 @@ def run_autograder(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m grader.platforms.gradescope", description=run_autograder.__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m grader.platforms.gradescope", description=run_autograder.__doc__
+    )
     parser.add_argument(
         "root",
         type=Path,
@@ -139,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--visibility", choices=GRADESCOPE_VISIBILITY, default="visible")
     args = parser.parse_args(argv)
     data = run_autograder(args.root, visibility=args.visibility)
-    print(f"{data['score']:g} points; results in {args.root / 'results' / 'results.json'}")
+    print(f"{format_points(data['score'])} points; results in {args.root / 'results' / 'results.json'}")
     return 0
 
 

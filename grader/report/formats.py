@@ -32,8 +32,9 @@ from grader.report.records import (
     CheckResult,
     ExerciseResult,
     Report,
+    SubmissionReport,
 )
-from grader.submission.discover import SubmissionReport
+from grader.report.text import submission_text
 
 FORMATS = ("text", "json", "gradescope", "prairielearn")
 PRAIRIELEARN_MAX_BYTES = 1_000_000
@@ -122,7 +123,7 @@ def to_gradescope(result: Graded, *, visibility: str = "visible") -> dict[str, A
     return {
         "score": result.score,
         "execution_time": round(result.seconds, 3),
-        "output": result.to_text(),
+        "output": submission_text(result),
         "output_format": "text",
         "test_output_format": "text",
         "visibility": visibility,
@@ -201,7 +202,7 @@ def to_prairielearn(result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES) 
         "gradable": result.gradable,
         "score": min(1.0, max(0.0, round(score, 4))),
         "message": "\n".join(summary),
-        "output": result.to_text(),
+        "output": submission_text(result),
         "tests": tests,
         "images": [],
     }
@@ -359,7 +360,7 @@ def render(result: Graded, fmt: str) -> str:
     """The report as the command line prints it in format `fmt` (one of FORMATS)."""
     result = _submission(result)
     if fmt == "text":
-        return result.to_text()
+        return submission_text(result)
     if fmt == "json":
         return result.to_json()
     if fmt == "gradescope":

@@ -1,9 +1,13 @@
-"""Scores and feedback as typed records, and their serializations (JSON and text)."""
+"""Scores and feedback as typed records and their JSON: one shader's `Report`, and a whole
+submission's `SubmissionReport` (its shaders' reports, the widget values, what could not be
+graded). Renderings other than JSON live beside this module, as functions of these records."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import PurePosixPath
 from typing import Any
 
 import numpy as np
@@ -12,6 +16,8 @@ STATUS_GRADED = "graded"
 STATUS_COMPILE_ERROR = "compile_error"
 STATUS_TIMEOUT = "timeout"
 STATUS_ERROR = "error"
+STATUS_INVALID = "invalid"
+"""A file that is no shader text (empty, binary, too large), or a submission with nothing to grade."""
 
 
 @dataclass
@@ -85,6 +91,32 @@ class Report:
     images: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     """Rendered pictures by name (ex2_student, ex2_reference, ex2_difference); not in the JSON."""
 
+    @classmethod
+    def failed(
+        cls,
+        exercises: Sequence[ExerciseResult],
+        status: str,
+        *,
+        compile: CompileResult | None = None,
+        findings: Sequence[Finding] = (),
+        seed: int = 0,
+        driver: dict[str, str] | None = None,
+        timing: dict[str, float] | None = None,
+    ) -> Report:
+        """The report of a shader that was not graded (it does not compile, is no shader text,
+        its worker died or ran out of time): every exercise at 0, each saying why."""
+        return cls(
+            score=0.0,
+            max_score=sum(e.max_score for e in exercises),
+            status=status,
+            compile=compile or CompileResult(ok=True),
+            exercises=list(exercises),
+            findings=list(findings),
+            seed=seed,
+            driver=dict(driver or {}),
+            timing=dict(timing or {}),
+        )
+
     def to_dict(self, *, timing: bool = True) -> dict[str, Any]:
         data = asdict(replace(self, images={}))
         data.pop("images")
@@ -96,42 +128,86 @@ class Report:
         return json.dumps(self.to_dict(timing=timing), indent=indent, sort_keys=False)
 
 
-def _points(x: float) -> str:
-    return f"{x:.1f}".rstrip("0").rstrip(".") if x != int(x) else f"{int(x)}"
+def format_points(x: float) -> str:
+    """Points as every output writes them: at most two decimals, as scores are rounded."""
+    return f"{round(x, 2):g}"
 
 
-def to_text(report: Report, *, name: str = "") -> str:
-    """The report for people: a table of exercises and checks, then what to fix."""
-    lines = []
-    head = f"{name}: " if name else ""
-    lines.append(f"{head}{_points(report.score)} / {_points(report.max_score)} points  [{report.status}]")
-    if not report.compile.ok:
-        lines.append("")
-        lines.append("The shader does not compile or link:")
-        if report.compile.explanation:
-            lines.append(f"  {report.compile.explanation}")
-        for error in report.compile.errors:
-            where = f"line {error['line']}: " if error.get("line") else ""
-            lines.append(f"  {where}{error['message']}")
-            if error.get("text"):
-                lines.append(f"      {error['text']}")
-    for finding in report.findings:
-        lines.append(f"! {finding.message}")
-    for ex in report.exercises:
-        lines.append("")
-        lines.append(f"Exercise {ex.exercise}: {ex.title}   {_points(ex.score)} / {_points(ex.max_score)}")
-        width = max((len(c.title) for c in ex.checks), default=10)
-        for check in ex.checks:
-            mark = "ok  " if check.passed else "FAIL"
-            lines.append(
-                f"  {mark} {check.title.ljust(width)}  {_points(check.score):>4} / {_points(check.max_score)}"
-            )
-        if ex.light_position_space:
-            lines.append(f"  (light position uniform taken in {ex.light_position_space})")
-        fixes = [c for c in ex.checks if not c.passed]
-        if ex.mistake is not None:
-            lines.append(f"  Likely mistake: {ex.mistake.title}.")
-            lines.append(f"    {ex.mistake.message}")
-        for check in fixes:
-            lines.append(f"  - {check.title}: {check.message}")
-    return "\n".join(lines)
+@dataclass
+class GradedShader:
+    name: str
+    """The shader's path inside the submission."""
+    exercises: tuple[int, ...]
+    report: Report
+
+
+@dataclass
+class SubmissionReport:
+    """What a submission got: each graded shader's report, with their total."""
+
+    shaders: list[GradedShader]
+    widget: str | None = None
+    """The widget file the values came from, as shown to the student."""
+    problems: list[str] = field(default_factory=list)
+    """What of the submission could not be graded, in words (two candidate files, a bad widget.json)."""
+    single: bool = True
+    """One shader handed in alone; otherwise a set of files (a folder, a student of a class)."""
+    seconds: float = 0.0
+    """Wall-clock time of the whole grading."""
+
+    @classmethod
+    def of(cls, report: Report, name: str = "") -> SubmissionReport:
+        """One shader's report as a submission of that shader alone."""
+        return cls([GradedShader(name, tuple(e.exercise for e in report.exercises), report)])
+
+    @property
+    def score(self) -> float:
+        return round(sum(s.report.score for s in self.shaders), 2)
+
+    @property
+    def max_score(self) -> float:
+        return sum(s.report.max_score for s in self.shaders)
+
+    @property
+    def status(self) -> str:
+        """graded when every shader was graded; otherwise the first other status."""
+        return next(
+            (s.report.status for s in self.shaders if s.report.status != STATUS_GRADED),
+            STATUS_GRADED if self.shaders else STATUS_INVALID,
+        )
+
+    @property
+    def gradable(self) -> bool:
+        """False only where the grader itself failed (a worker died), never for the student's faults."""
+        return all(s.report.status != STATUS_ERROR for s in self.shaders)
+
+    @property
+    def images(self) -> dict[str, np.ndarray]:
+        """Every shader's pictures; a name two shaders share is prefixed with the shader's stem."""
+        counts: dict[str, int] = {}
+        for shader in self.shaders:
+            for name in shader.report.images:
+                counts[name] = counts.get(name, 0) + 1
+        merged = {}
+        for shader in self.shaders:
+            stem = PurePosixPath(shader.name).stem
+            for name, pixels in shader.report.images.items():
+                merged[name if counts[name] == 1 else f"{stem}_{name}"] = pixels
+        return merged
+
+    def to_dict(self, *, timing: bool = True) -> dict[str, Any]:
+        if self.single and len(self.shaders) == 1:
+            return self.shaders[0].report.to_dict(timing=timing)
+        data: dict[str, Any] = {
+            "score": self.score,
+            "max_score": self.max_score,
+            "status": self.status,
+            "widget": self.widget,
+            "shaders": [{"file": s.name, **s.report.to_dict(timing=timing)} for s in self.shaders],
+        }
+        if self.problems:
+            data["problems"] = list(self.problems)
+        return data
+
+    def to_json(self, *, timing: bool = True, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(timing=timing), indent=indent)

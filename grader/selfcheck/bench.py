@@ -1,4 +1,4 @@
-"""Run time against error: grades the corpus in tests/shaders/ under settings that trade time
+"""Run time against error: grades the corpus in scenes/corpus/ under settings that trade time
 for accuracy, against a ground truth made with the most expensive settings, and measures the
 targets of a warm worker and of a batch.
 
@@ -30,11 +30,11 @@ from grader.engine.scene import DRAWN
 from grader.grading.grader import Grader
 from grader.grading.pool import GradeJob, WorkerPool
 from grader.report.records import Report
-from grader.settings import PROJECT_ROOT, Settings
+from grader.settings import DEFAULT_SCENES, Settings
 from grader.submission.source import Source
 from grader.submission.widget import Widget, parse_widget
 
-CORPUS = PROJECT_ROOT / "tests" / "shaders"
+CORPUS = DEFAULT_SCENES / "corpus"
 FINAL_WIDGET = {
     "floor_wall_material": {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100},
     "key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]},

@@ -1,13 +1,13 @@
 """`grader selftest`: does this installation, on this driver, grade as it should?
 
 - every reference shader gets full marks on its exercise, and exercise 6's on all six, with the
-  widget values of examples/final/widget.json;
+  widget values of scenes/selftest/widget.json (a copy of examples/final/widget.json);
 - every built-in known mistake (scenes/mistakes.toml) loses at least a tenth of the exercise it
   is made for, or gets full marks because it is equivalent under that exercise's variants (e.g.
   a mistake that only matters where matspec != 0, in an exercise graded without specular);
-  one that loses less than a tenth fails, unless tests/golden/known_gaps.toml lists it with the
+  one that loses less than a tenth fails, unless scenes/selftest/known_gaps.toml lists it with the
   reason (then it is reported as a known gap);
-- the reference shaders render what the stored golden images show (tests/golden/exN.png), within
+- the reference shaders render what the stored golden images show (scenes/selftest/exN.png), within
   the ±1/255 that llvmpipe differs by between CPU vendors;
 - the float64 oracle agrees with the reference shaders on every vertex where the formula is
   defined (finite, and not sitting on one of its branches).
@@ -23,7 +23,7 @@ import json
 import time
 import tomllib
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -42,12 +42,14 @@ from grader.oracle import branch_slack
 from grader.report.formats import JUnitCase, JUnitSuite, junit_xml
 from grader.report.images import to_png
 from grader.report.records import STATUS_GRADED, Report
-from grader.settings import PROJECT_ROOT
+from grader.settings import DEFAULT_SCENES
 from grader.submission.source import decode_source
 from grader.submission.widget import Widget, load_widget_text
 
-DEFAULT_WIDGET = PROJECT_ROOT / "examples" / "final" / "widget.json"
-DEFAULT_GOLDENS = PROJECT_ROOT / "tests" / "golden"
+DEFAULT_GOLDENS = DEFAULT_SCENES / "selftest"
+"""The golden images, their goldens.json and known_gaps.toml: shipped with the scenes, so that an
+installed wheel can check itself."""
+DEFAULT_WIDGET = DEFAULT_GOLDENS / "widget.json"
 GOLDEN_MANIFEST = "goldens.json"
 
 MISTAKE_MIN_LOSS = 0.1
@@ -329,6 +331,64 @@ def judge_mistake(
     return PASS, message, details
 
 
+def _exercise_results(
+    grader: Grader,
+    exercise: Exercise,
+    widget: Widget,
+    store: _Goldens,
+    known_gaps: dict[tuple[int, str], str],
+    names: list[str],
+) -> Iterator[SelftestResult]:
+    """The reference's full marks, its render against the golden, the oracle against GL, and
+    every known mistake's loss, on one exercise."""
+    number = exercise.number
+    reference = exercise.reference.name
+    report = _grade(grader, exercise.reference_source, reference, [number], widget, images=True)
+    ok, message = _full_marks(report)
+    elapsed = report.timing.get("total", 0.0)
+    yield SelftestResult("reference", number, reference, PASS if ok else FAIL, message, elapsed)
+
+    started = time.perf_counter()
+    outcome, message, details = store.check(number, report.images.get(f"ex{number}_student"))
+    yield SelftestResult(
+        "golden", number, f"ex{number}.png", outcome, message, time.perf_counter() - started, details
+    )
+    yield _oracle_result(grader, exercise, widget)
+
+    for mistake, name in zip(grader.mistakes, names, strict=True):
+        source = mistake.source_for(exercise)
+        if source is None:
+            continue
+        started = time.perf_counter()
+        report = _grade(grader, source, f"{mistake.id}.vert", [number], widget)
+        outcome, message, details = judge_mistake(report, mistake, known_gaps.get((number, name)))
+        yield SelftestResult(
+            "mistake", number, name, outcome, message, time.perf_counter() - started, details
+        )
+
+
+def _oracle_result(grader: Grader, exercise: Exercise, widget: Widget) -> SelftestResult:
+    started = time.perf_counter()
+    agreement = oracle_agreement(grader, exercise, widget, grader.settings.seed)
+    ok = agreement["max_error"] < ORACLE_TOLERANCE
+    message = (
+        f"max |oracle - GL| (less a branch's slack) = {agreement['max_error']:.2g} "
+        f"over {agreement['vertices']} vertices "
+        f"({agreement['left_out']} on a branch left out)"
+    )
+    if not ok:
+        message += f", at {agreement['where']}"
+    return SelftestResult(
+        "oracle",
+        exercise.number,
+        "agrees with the reference",
+        PASS if ok else FAIL,
+        message,
+        time.perf_counter() - started,
+        agreement,
+    )
+
+
 def run_selftest(
     grader: Grader,
     *,
@@ -357,58 +417,8 @@ def run_selftest(
 
     names = _mistake_names(grader.mistakes)
     for number in numbers:
-        exercise = grader.exercises[number]
-        reference = exercise.reference.name
-        report = _grade(grader, exercise.reference_source, reference, [number], widget, images=True)
-        ok, message = _full_marks(report)
-        record(
-            SelftestResult(
-                "reference", number, reference, PASS if ok else FAIL, message, report.timing.get("total", 0.0)
-            )
-        )
-
-        started = time.perf_counter()
-        outcome, message, details = store.check(number, report.images.get(f"ex{number}_student"))
-        record(
-            SelftestResult(
-                "golden", number, f"ex{number}.png", outcome, message, time.perf_counter() - started, details
-            )
-        )
-
-        started = time.perf_counter()
-        agreement = oracle_agreement(grader, exercise, widget, seed)
-        ok = agreement["max_error"] < ORACLE_TOLERANCE
-        message = (
-            f"max |oracle - GL| (less a branch's slack) = {agreement['max_error']:.2g} "
-            f"over {agreement['vertices']} vertices "
-            f"({agreement['left_out']} on a branch left out)"
-        )
-        if not ok:
-            message += f", at {agreement['where']}"
-        record(
-            SelftestResult(
-                "oracle",
-                number,
-                "agrees with the reference",
-                PASS if ok else FAIL,
-                message,
-                time.perf_counter() - started,
-                agreement,
-            )
-        )
-
-        for mistake, name in zip(grader.mistakes, names, strict=True):
-            source = mistake.source_for(exercise)
-            if source is None:
-                continue
-            started = time.perf_counter()
-            report = _grade(grader, source, f"{mistake.id}.vert", [number], widget)
-            outcome, message, details = judge_mistake(report, mistake, known_gaps.get((number, name)))
-            record(
-                SelftestResult(
-                    "mistake", number, name, outcome, message, time.perf_counter() - started, details
-                )
-            )
+        for result in _exercise_results(grader, grader.exercises[number], widget, store, known_gaps, names):
+            record(result)
 
     if not exercises or set(numbers) == set(grader.exercises):
         final = grader.exercises[max(grader.exercises)]

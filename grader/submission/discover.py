@@ -1,303 +1,172 @@
-"""A submission as the command line and the autograders see it: one shader file, or a folder (a
-student's repository, Gradescope's /autograder/submission) holding `exN.vert` files or the course
-skeleton's `shaders/basicLlumShader.vert`, and perhaps a `widget.json`.
+"""The one discovery rule: which of a submission's files is graded for which exercise, with
+which widget values. Every way in (the command line, the service, a class, Gradescope,
+PrairieLearn) reads a submission into a `HandIn` and plans it here.
 
-    submission = find_submission(Path("student-repo"), exercises=grader.exercises)
-    with WorkerPool(settings, jobs=1, warm=False) as pool:
-        result = grade_submission(submission, pool)
-    print(result.to_text())
-
-Finding files is kept apart from grading so that both can be tested on their own.
+- A shader handed in alone is graded on the exercises asked for (all when none are).
+- In a set of files (a folder, a student's part of a class zip), at any depth, shallowest first:
+  - `exN.vert` (any case) is graded on exercise N;
+  - the course skeleton's `shaders/basicLlumShader.vert`, or else the one other `.vert` nearest
+    the top, on every exercise no `exN.vert` covers;
+  - `widget.json` holds the values set on the C++ side, for every shader.
+- What cannot be graded is said, in words for the student and the teacher, and the rest is
+  graded all the same: two candidates at the same depth, an exercise that does not exist, a
+  widget.json that does not parse, a file that is not shader text.
 """
 
 from __future__ import annotations
 
-import json
 import re
-import time
-from collections.abc import Collection, Iterator, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import PurePosixPath
 from typing import Any
 
-import numpy as np
+from grader.errors import InvalidSubmission, InvalidWidget
+from grader.submission.files import HandIn
+from grader.submission.source import decode_source
+from grader.submission.widget import WIDGET_FILE, load_widget_bytes
 
-from grader.errors import InvalidSubmission, InvalidWidget, UnknownExercise, UsageError
-from grader.grading.exercises import load_exercises, select
-from grader.grading.pool import GradeJob, WorkerPool
-from grader.report.records import (
-    STATUS_COMPILE_ERROR,
-    STATUS_ERROR,
-    STATUS_GRADED,
-    CompileResult,
-    ExerciseResult,
-    Report,
-    to_text,
-)
-from grader.settings import Settings
-from grader.submission.source import Source, decode_source
-from grader.submission.widget import Widget, load_widget_text
-
-SKELETON_SHADER = Path("shaders") / "basicLlumShader.vert"
+SKELETON_SHADER = PurePosixPath("shaders") / "basicLlumShader.vert"
 """Where the course's skeleton keeps the vertex shader the student edits."""
-WIDGET_FILE = "widget.json"
-_EXERCISE_FILE = re.compile(r"^ex(\d+)\.vert$", re.IGNORECASE)
-# Folders a repository keeps that never hold the student's shaders.
-_SKIPPED_DIRS = {"node_modules", "__pycache__", "build", "venv"}
+EXERCISE_FILE = re.compile(r"^ex(\d+)\.vert$", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
 class ShaderFile:
-    """One shader of a submission and the exercises it is graded on (empty: all)."""
+    """One shader of a submission and the exercises it is graded on. `text` is None when the
+    file is no shader text (empty, binary, too large); `problem` then says why."""
 
-    path: Path
     name: str
-    """As reports show it: the path relative to the submission's folder."""
-    exercises: tuple[int, ...] = ()
+    """As reports show it: the path inside the submission."""
+    exercises: tuple[int, ...]
+    text: str | None
+    problem: str = ""
 
 
 @dataclass(frozen=True)
-class Submission:
-    root: Path
+class Plan:
+    """What will be graded of one submission: its shaders, the widget values they share, and
+    what could not be graded, in words."""
+
     shaders: tuple[ShaderFile, ...]
-    widget: Path | None = None
-    """The widget.json found in the folder, if any."""
-    is_folder: bool = False
+    widget: dict[str, Any] = field(default_factory=dict)
+    widget_name: str | None = None
+    """The file the widget values came from, as shown to the student."""
+    problems: tuple[str, ...] = ()
+    single: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Plan:
+        return cls(
+            shaders=tuple(
+                ShaderFile(s["name"], tuple(s["exercises"]), s["text"], s.get("problem", ""))
+                for s in data["shaders"]
+            ),
+            widget=dict(data["widget"]),
+            widget_name=data.get("widget_name"),
+            problems=tuple(data["problems"]),
+            single=bool(data.get("single", False)),
+        )
 
 
-def _walk(root: Path) -> Iterator[Path]:
-    """Files under `root`, shallowest first, skipping hidden folders (.git, .venv) and build
-    folders; sorted so that the same folder always gives the same submission."""
-    level = [root]
-    while level:
-        folders: list[Path] = []
-        for folder in level:
-            try:
-                entries = sorted(folder.iterdir())
-            except OSError:
-                continue
-            for entry in entries:
-                if entry.is_dir() and not entry.is_symlink():
-                    if not entry.name.startswith(".") and entry.name not in _SKIPPED_DIRS:
-                        folders.append(entry)
-                elif entry.is_file():
-                    yield entry
-        level = folders
+def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max_source_bytes: int) -> Plan:
+    """Plans `handed_in` for grading on `chosen` of the known `exercises` (all when empty)."""
+    wanted = tuple(dict.fromkeys(chosen)) or tuple(sorted(exercises))
+    if handed_in.single:
+        ((name, data),) = handed_in.files.items()
+        return Plan((_shader(name, wanted, data, max_source_bytes),), single=True)
+    problems: list[str] = []
+    widget, widget_name = _widget(handed_in, problems)
+    shaders = [p for p in handed_in.files if p.lower().endswith(".vert")]
+    numbered: dict[int, list[str]] = {}
+    others: list[str] = []
+    for path in shaders:
+        match = EXERCISE_FILE.match(PurePosixPath(path).name)
+        if match is None:
+            others.append(path)
+        elif int(match[1]) in exercises:
+            numbered.setdefault(int(match[1]), []).append(path)
+        else:
+            known = ", ".join(str(n) for n in sorted(exercises))
+            problems.append(f"{path}: there is no exercise {int(match[1])} (the exercises are {known})")
+    graded: list[tuple[str, tuple[int, ...]]] = []
+    for number in wanted:
+        found = _shallowest(numbered.get(number, []), f"ex{number}.vert files", problems)
+        if found is not None:
+            graded.append((found, (number,)))
+    rest = tuple(n for n in wanted if n not in {e for _, (e,) in graded})
+    lone = _lone(others, problems)
+    if lone is not None and rest:
+        graded.append((lone, rest))
+    elif lone is not None and not chosen:
+        problems.append(f"{lone} not graded: the exN.vert files cover every exercise")
+    elif rest and chosen and not problems:
+        problems.append(f"no ex{rest[0]}.vert and no {SKELETON_SHADER.as_posix()}")
+    if not shaders:
+        problems.append("no .vert file")
+    files = tuple(_shader(name, numbers, handed_in.files[name], max_source_bytes) for name, numbers in graded)
+    return Plan(files, widget, widget_name, tuple(problems))
 
 
-def _shallowest(found: list[Path], root: Path, what: str) -> Path | None:
-    """The one shallowest of `found`; two at the same depth are ambiguous."""
-    if not found:
+def nothing_to_grade(handed_in: HandIn, found: Plan) -> InvalidSubmission:
+    """The caller's error for a submission with no shader at all to grade."""
+    why = "; ".join(found.problems)
+    return InvalidSubmission(
+        f"{handed_in.name or 'the submission'} has no shader to grade ({why}): name the shaders "
+        f"ex1.vert ... ex6.vert, or keep the skeleton's {SKELETON_SHADER.as_posix()}"
+    )
+
+
+def _shader(name: str, exercises: tuple[int, ...], data: bytes, max_source_bytes: int) -> ShaderFile:
+    try:
+        return ShaderFile(name, exercises, decode_source(data, name, max_source_bytes).text)
+    except InvalidSubmission as exc:
+        return ShaderFile(name, exercises, None, str(exc))
+
+
+def _widget(handed_in: HandIn, problems: list[str]) -> tuple[dict[str, Any], str | None]:
+    found = _shallowest([p for p in handed_in.files if PurePosixPath(p).name == WIDGET_FILE], WIDGET_FILE, [])
+    if found is None:
+        return {}, None
+    try:
+        return load_widget_bytes(handed_in.files[found], found).to_json(), found
+    except InvalidWidget as exc:
+        problems.append(f"{exc}; graded without widget values")
+        return {}, None
+
+
+def _lone(others: list[str], problems: list[str]) -> str | None:
+    """The shader graded on the exercises no exN.vert covers: the skeleton's, or else the
+    one other shader nearest the top."""
+    skeletons = [p for p in others if PurePosixPath(p).parts[-2:] == SKELETON_SHADER.parts]
+    if skeletons:
+        return _shallowest(skeletons, SKELETON_SHADER.as_posix(), problems)
+    if not others:
         return None
-    depth = min(len(p.relative_to(root).parts) for p in found)
-    top = [p for p in found if len(p.relative_to(root).parts) == depth]
+    top = _at_top(others)
     if len(top) > 1:
-        names = " and ".join(str(p.relative_to(root)) for p in top[:2])
-        raise InvalidSubmission(f"{root} has two {what}: {names}; keep one")
+        problems.append(
+            f"cannot tell which shader to grade among {', '.join(top)}: name them ex1.vert ... "
+            "ex6.vert, or hand in one .vert for all exercises"
+        )
+        return None
     return top[0]
 
 
-def find_submission(path: Path, exercises: Collection[int], chosen: Sequence[int] = ()) -> Submission:
-    """The shaders to grade at `path`. A file is graded on `chosen` (all exercises when empty).
-    In a folder, each `exN.vert` is graded on exercise N, and the skeleton's
-    `shaders/basicLlumShader.vert` (or else the folder's one other .vert, as `grader batch` takes)
-    on the exercises no `exN.vert` covers; `chosen`, when given, limits the exercises. Raises a
-    UsageError saying what is missing."""
-    if path.is_file():
-        return Submission(path.parent, (ShaderFile(path, path.name, tuple(chosen)),))
-    if not path.is_dir():
-        raise InvalidSubmission(f"cannot read {path}: No such file or folder")
-    files = list(_walk(path))
-    widget = _shallowest([f for f in files if f.name == WIDGET_FILE], path, WIDGET_FILE)
-    by_exercise: dict[int, list[Path]] = {}
-    for f in files:
-        match = _EXERCISE_FILE.match(f.name)
-        if match and int(match[1]) in exercises:
-            by_exercise.setdefault(int(match[1]), []).append(f)
-    skeletons = [f for f in files if f.relative_to(path).parts[-2:] == SKELETON_SHADER.parts]
-    skeleton = _shallowest(skeletons, path, SKELETON_SHADER.as_posix())
-    if skeleton is None:  # as `grader batch` does: the folder's one other shader
-        lone = [
-            f for f in files if f.parent == path and f.suffix == ".vert" and not _EXERCISE_FILE.match(f.name)
-        ]
-        skeleton = lone[0] if len(lone) == 1 else None
-    wanted = list(dict.fromkeys(chosen)) or sorted(exercises)
-    shaders = []
-    for number in wanted:
-        if number in by_exercise:
-            found = _shallowest(by_exercise[number], path, f"ex{number}.vert files")
-            assert found is not None
-            shaders.append(ShaderFile(found, found.relative_to(path).as_posix(), (number,)))
-    rest = tuple(n for n in wanted if n not in by_exercise)
-    if skeleton is not None and rest:
-        shaders.append(ShaderFile(skeleton, skeleton.relative_to(path).as_posix(), rest))
-    elif rest and chosen:
-        raise UnknownExercise(f"{path} has no ex{rest[0]}.vert and no {SKELETON_SHADER.as_posix()}")
-    if not shaders:
-        raise InvalidSubmission(
-            f"{path} has no shader to grade: name the shaders ex1.vert ... ex6.vert, or keep the "
-            f"skeleton's {SKELETON_SHADER.as_posix()}"
-        )
-    return Submission(path, tuple(shaders), widget, is_folder=True)
+def _at_top(paths: list[str]) -> list[str]:
+    depth = min(len(PurePosixPath(p).parts) for p in paths)
+    return sorted(p for p in paths if len(PurePosixPath(p).parts) == depth)
 
 
-def load_widget_file(path: Path) -> Widget:
-    """The widget values in a JSON file; raises InvalidWidget naming the file."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidWidget(f"cannot read the widget file {path}: {exc}") from None
-    try:
-        return load_widget_text(text)
-    except UsageError as exc:
-        raise InvalidWidget(f"{path}: {exc}") from None
-
-
-@dataclass
-class GradedShader:
-    name: str
-    report: Report
-
-
-@dataclass
-class SubmissionReport:
-    """The reports of a submission's shaders, with their total."""
-
-    shaders: list[GradedShader]
-    widget: str | None = None
-    """The widget file the values came from, as shown to the student."""
-    seconds: float = 0.0
-    """Wall-clock time of the whole grading."""
-    is_folder: bool = False
-    images: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-    """Every shader's pictures; a name two shaders share is prefixed with the shader's stem."""
-
-    @classmethod
-    def of(cls, report: Report, name: str = "") -> SubmissionReport:
-        return cls([GradedShader(name, report)], images=dict(report.images))
-
-    @property
-    def score(self) -> float:
-        return round(sum(s.report.score for s in self.shaders), 2)
-
-    @property
-    def max_score(self) -> float:
-        return sum(s.report.max_score for s in self.shaders)
-
-    @property
-    def status(self) -> str:
-        """graded when every shader was graded; otherwise the first other status."""
-        return next(
-            (s.report.status for s in self.shaders if s.report.status != STATUS_GRADED), STATUS_GRADED
-        )
-
-    @property
-    def gradable(self) -> bool:
-        """False only where the grader itself failed (a worker died), never for the student's faults."""
-        return all(s.report.status != STATUS_ERROR for s in self.shaders)
-
-    def to_dict(self, *, timing: bool = True) -> dict[str, Any]:
-        if not self.is_folder and len(self.shaders) == 1:
-            return self.shaders[0].report.to_dict(timing=timing)
-        return {
-            "score": self.score,
-            "max_score": self.max_score,
-            "status": self.status,
-            "widget": self.widget,
-            "shaders": [{"file": s.name, **s.report.to_dict(timing=timing)} for s in self.shaders],
-        }
-
-    def to_json(self, *, timing: bool = True, indent: int | None = 2) -> str:
-        return json.dumps(self.to_dict(timing=timing), indent=indent)
-
-    def to_text(self) -> str:
-        parts = [to_text(s.report, name=s.name) for s in self.shaders]
-        if self.is_folder or len(self.shaders) > 1:
-            widget = f"widget values from {self.widget}" if self.widget else "no widget.json"
-            parts.append(
-                f"Total: {_points(self.score)} / {_points(self.max_score)} points "
-                f"({len(self.shaders)} shader{'s' if len(self.shaders) != 1 else ''}, {widget})"
-            )
-        return "\n\n".join(parts)
-
-
-def _points(x: float) -> str:
-    return f"{x:g}"
-
-
-def _unreadable_report(message: str, exercises: Sequence[ExerciseResult]) -> Report:
-    """A shader of a folder that is no shader text (empty, binary, too big): a result that says
-    why, so that the folder's other shaders are still graded."""
-    return Report(
-        score=0.0,
-        max_score=sum(e.max_score for e in exercises),
-        status=STATUS_COMPILE_ERROR,
-        compile=CompileResult(ok=False, log=message, explanation=message),
-        exercises=list(exercises),
-    )
-
-
-def grade_submission(
-    submission: Submission,
-    pool: WorkerPool,
-    *,
-    widget: Widget | None = None,
-    seed: int | None = None,
-    images: bool = False,
-) -> SubmissionReport:
-    """Grades every shader of `submission` in `pool`. `widget` overrides the folder's
-    widget.json. A single file that is no shader text raises InvalidSubmission (the caller's
-    mistake); in a folder it becomes that shader's result."""
-    started = time.perf_counter()
-    widget_name = None
-    if widget is None and submission.widget is not None:
-        widget = load_widget_file(submission.widget)
-        widget_name = submission.widget.relative_to(submission.root).as_posix()
-    elif widget is not None:
-        widget_name = "--widget"
-    values = (widget or Widget()).to_json()
-    settings = pool.settings
-    jobs: list[GradeJob | Report] = []
-    for shader in submission.shaders:
-        try:
-            data = shader.path.read_bytes()
-        except OSError as exc:
-            raise InvalidSubmission(f"cannot read {shader.path}: {exc.strerror or exc}") from None
-        try:
-            source: Source = decode_source(data, shader.name, settings.max_source_bytes)
-        except InvalidSubmission as exc:
-            if not submission.is_folder:
-                raise
-            jobs.append(_unreadable_report(str(exc), _zero_results(settings, shader.exercises, str(exc))))
-            continue
-        jobs.append(
-            GradeJob(source=source, exercises=shader.exercises, widget=values, seed=seed, images=images)
-        )
-    futures = [pool.submit(job) if isinstance(job, GradeJob) else None for job in jobs]
-    graded = []
-    for shader, job, future in zip(submission.shaders, jobs, futures, strict=True):
-        report = job if isinstance(job, Report) else pool.result(job, future)
-        graded.append(GradedShader(shader.name, report))
-    result = SubmissionReport(
-        graded, widget_name, time.perf_counter() - started, is_folder=submission.is_folder
-    )
-    result.images = _merge_images(graded)
-    return result
-
-
-def _zero_results(settings: Settings, exercises: tuple[int, ...], message: str) -> list[ExerciseResult]:
-    chosen = select(load_exercises(settings.scenes_dir, settings.reference_dir), list(exercises) or None)
-    return [e.ungraded(message, STATUS_COMPILE_ERROR) for e in chosen]
-
-
-def _merge_images(graded: list[GradedShader]) -> dict[str, np.ndarray]:
-    counts: dict[str, int] = {}
-    for shader in graded:
-        for name in shader.report.images:
-            counts[name] = counts.get(name, 0) + 1
-    merged = {}
-    for shader in graded:
-        stem = Path(shader.name).stem
-        for name, pixels in shader.report.images.items():
-            merged[name if counts[name] == 1 else f"{stem}_{name}"] = pixels
-    return merged
+def _shallowest(paths: list[str], what: str, problems: list[str]) -> str | None:
+    """The one shallowest of `paths`; two at the same depth are ambiguous, and said so."""
+    if not paths:
+        return None
+    top = _at_top(paths)
+    if len(top) > 1:
+        problems.append(f"two {what}: {' and '.join(top[:2])}; keep one")
+        return None
+    return top[0]

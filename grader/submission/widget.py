@@ -13,12 +13,15 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from grader.engine.model import Material
 from grader.engine.scene import Vec3
 from grader.errors import InvalidWidget
 
+WIDGET_FILE = "widget.json"
+"""Where a submission keeps its widget values."""
 _KEYS = {"floor_wall_material", "key_moves", "uniform_names", "light_position_space"}
 _ROLES = ("light_position", "light_color", "ambient_light")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
@@ -117,3 +120,24 @@ def load_widget_text(text: str) -> Widget:
             f"the widget values are not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
         ) from None
     return parse_widget(data)
+
+
+def load_widget_bytes(data: bytes, name: str = WIDGET_FILE) -> Widget:
+    """Widget values from a file's bytes; raises InvalidWidget naming the file."""
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidWidget(f"{name} is not UTF-8 text") from None
+    try:
+        return load_widget_text(text)
+    except InvalidWidget as exc:
+        raise InvalidWidget(f"{name}: {exc}") from None
+
+
+def load_widget_file(path: Path) -> Widget:
+    """Widget values from a JSON file; raises InvalidWidget naming the file."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InvalidWidget(f"cannot read the widget file {path}: {exc}") from None
+    return load_widget_bytes(data, str(path))

@@ -1,0 +1,105 @@
+"""A class's results: one row per student from their SubmissionReport, written as CSV or JSON."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from grader.report.records import (
+    STATUS_COMPILE_ERROR,
+    STATUS_GRADED,
+    STATUS_INVALID,
+    Report,
+    SubmissionReport,
+    format_points,
+)
+
+# The worst status among a student's files is the row's status.
+_STATUS_ORDER = (STATUS_GRADED, STATUS_COMPILE_ERROR, "timeout", "error", STATUS_INVALID)
+
+
+@dataclass
+class StudentResult:
+    """One row of the class's results."""
+
+    student: str
+    scores: dict[int, float | None]
+    """Score per exercise; None where the student handed in nothing gradable for it."""
+    total: float
+    max_score: float
+    status: str
+    message: str
+    files: list[dict[str, Any]] = field(default_factory=list)
+    """Per graded file: its name, exercises, and the report (Report.to_dict without timing)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["scores"] = {str(k): v for k, v in self.scores.items()}
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> StudentResult:
+        values = dict(data)
+        values["scores"] = {int(k): v for k, v in data["scores"].items()}
+        return cls(**values)
+
+
+def student_result(student: str, result: SubmissionReport, exercises: Sequence[int]) -> StudentResult:
+    """The row of one student. A file that is no shader text counts as nothing handed in for
+    its exercises, and the row says why."""
+    scores: dict[int, float | None] = dict.fromkeys(exercises)
+    files = []
+    statuses = []
+    notes = list(result.problems)
+    max_score = 0.0
+    for shader in result.shaders:
+        report = shader.report
+        if report.status == STATUS_INVALID:
+            notes.extend(f.message for f in report.findings)
+            continue
+        for exercise in report.exercises:
+            scores[exercise.exercise] = exercise.score
+        max_score += report.max_score
+        statuses.append(report.status)
+        if report.status != STATUS_GRADED:
+            notes.append(f"{shader.name}: {_status_words(report)}")
+        files.append(
+            {"file": shader.name, "exercises": list(shader.exercises), "report": report.to_dict(timing=False)}
+        )
+    status = max(statuses, key=_STATUS_ORDER.index) if statuses else STATUS_INVALID
+    total = round(sum(s for s in scores.values() if s is not None), 2)
+    return StudentResult(student, scores, total, max_score, status, "; ".join(notes), files)
+
+
+def _status_words(report: Report) -> str:
+    if report.status == STATUS_COMPILE_ERROR:
+        first = report.compile.errors[0] if report.compile.errors else None
+        where = f" (line {first['line']}: {first['message']})" if first and first.get("line") else ""
+        return f"does not compile{where}"
+    if report.findings:
+        return report.findings[-1].message
+    return report.status
+
+
+def csv_columns(exercises: Iterable[int]) -> list[str]:
+    return ["student", *(f"ex{n}" for n in exercises), "total", "status", "message"]
+
+
+def results_csv(results: Sequence[StudentResult], exercises: Sequence[int]) -> str:
+    """One row per student: a score per exercise (empty where nothing was handed in), the
+    total, and the status with the reason when something could not be graded."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(csv_columns(exercises))
+    for row in results:
+        scores = ["" if row.scores.get(n) is None else format_points(row.scores[n] or 0.0) for n in exercises]
+        writer.writerow([row.student, *scores, format_points(row.total), row.status, row.message])
+    return out.getvalue()
+
+
+def results_json(results: Sequence[StudentResult]) -> str:
+    return json.dumps([r.to_dict() for r in results], indent=2)

@@ -1,0 +1,63 @@
+"""The service's calls into the grading library, kept here alone so that handlers never build a
+GradeJob or a batch themselves: an upload goes the one submission path (`grader.submit`) with
+its jobs run in the worker pool, a class's zip is planned and queued as a batch job, a report's
+images are made into PNG data URLs."""
+
+from __future__ import annotations
+
+import base64
+from typing import Any
+
+import numpy as np
+
+from grader.batch import StudentWork, read_class_zip
+from grader.report.images import to_png
+from grader.report.records import SubmissionReport
+from grader.service.state import Service
+from grader.submission.files import HandIn
+from grader.submission.widget import parse_widget
+from grader.submit import prepare
+
+
+async def grade_upload(
+    service: Service,
+    data: bytes,
+    name: str,
+    exercises: tuple[int, ...],
+    widget: dict[str, Any],
+    seed: int | None,
+    images: bool,
+) -> SubmissionReport:
+    """The report of an uploaded shader, graded in the pool; raises UnknownExercise or
+    InvalidSubmission before queueing anything, and ServiceBusy when the queue is full."""
+    prepared = prepare(
+        HandIn.shader(data, name),
+        service.grading,
+        exercises=exercises,
+        widget=parse_widget(widget or None),
+        seed=seed,
+        images=images,
+    )
+    reports = [None if job is None else await service.grade(job) for job in prepared.jobs]
+    return prepared.finish(reports)
+
+
+def plan_class_zip(service: Service, data: bytes) -> list[StudentWork]:
+    """The students of a class's zip; raises InvalidClass for a zip that is not one."""
+    return read_class_zip(data, service.grading, service.settings.zip_limits)
+
+
+def queue_batch(service: Service, students: list[StudentWork], seed: int | None) -> str:
+    """Stores a batch job of the students on every exercise and wakes the runner; its id."""
+    assert service.store is not None and service.runner is not None
+    job_id = service.store.create(students, service.exercises, seed)
+    service.runner.notify()
+    return job_id
+
+
+def image_urls(images: dict[str, np.ndarray]) -> dict[str, str]:
+    """A report's images as PNG data URLs, by name."""
+    return {
+        name: "data:image/png;base64," + base64.b64encode(to_png(pixels)).decode("ascii")
+        for name, pixels in sorted(images.items())
+    }

@@ -1,0 +1,76 @@
+"""The students' JSON API: the service's health, the exercises, and POST /grade.
+
+Handlers without an explicit `description` carry comments, not docstrings: FastAPI publishes a
+handler's docstring as its OpenAPI description, and the API's description is kept as it was.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, File, Form, UploadFile
+
+from grader.service.errors import MissingField
+from grader.service.forms import check_multipart, exercise_numbers, read_upload, seed_of, widget_of
+from grader.service.grading import grade_upload, image_urls
+from grader.service.state import Service, get_service
+
+router = APIRouter()
+
+_GRADE_DESCRIPTION = (
+    "Multipart form: `shader` (the .vert file), `exercise` (repeatable; all six when "
+    "absent), `widget` (JSON text of the values set in MyGLWidget, optional), `seed` "
+    "(optional). Answers the report of `grader grade --format json` with `images` as PNG "
+    "data URLs. A shader that does not compile, loops or is wrong is a graded report (200)."
+)
+
+
+@router.get("/health", summary="Answers while the service is up")
+async def health(service: Annotated[Service, Depends(get_service)]) -> dict[str, Any]:
+    # The workers, the gradings in flight and the queue's size, for probes and load tests.
+    settings = service.settings
+    return {
+        "status": "ok",
+        "workers": settings.worker_count,
+        "grading": service.in_flight,
+        "queue_size": settings.queue_size,
+    }
+
+
+@router.get("/exercises", summary="The exercises and their checks")
+async def exercises(service: Annotated[Service, Depends(get_service)]) -> list[dict[str, Any]]:
+    # The catalogue of exercises and checks the upload page also lists.
+    return service.listing
+
+
+@router.post(
+    "/grade",
+    summary="Grade a vertex shader",
+    description=_GRADE_DESCRIPTION,
+    dependencies=[Depends(check_multipart)],
+)
+async def grade(
+    service: Annotated[Service, Depends(get_service)],
+    shader: Annotated[UploadFile | None, File(description="The vertex shader (.vert)")] = None,
+    exercise: Annotated[list[str] | None, Form(description="Exercise number, repeatable")] = None,
+    widget: Annotated[str | None, Form(description="Widget values as JSON text")] = None,
+    seed: Annotated[str | None, Form(description="Seed of the variants")] = None,
+    images: Annotated[bool, Form(description="Include the PNG images as data URLs")] = True,
+) -> dict[str, Any]:
+    """The report of one shader as JSON, with its images as data URLs unless `images` is false."""
+    if shader is None:
+        raise MissingField("no shader: send the .vert file in the form field 'shader'")
+    data = await read_upload(shader, service.grading.max_source_bytes)
+    report = await grade_upload(
+        service,
+        data,
+        shader.filename or "shader.vert",
+        exercise_numbers(exercise, service.exercises),
+        widget_of(widget),
+        seed_of(seed),
+        images,
+    )
+    body = report.to_dict()
+    body["images"] = await asyncio.to_thread(image_urls, report.images) if images else {}
+    return body

@@ -1,0 +1,49 @@
+"""The upload page for students: GET / shows the form, POST / grades it and shows the result."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Request
+from fastapi.responses import HTMLResponse
+
+from grader.service.forms import (
+    MAX_FORM_FIELD,
+    check_multipart,
+    page_exercises,
+    page_shader,
+    widget_from_form,
+)
+from grader.service.grading import grade_upload, image_urls
+from grader.service.state import Service, get_service
+
+router = APIRouter()
+
+
+@router.get("/", response_class=HTMLResponse, include_in_schema=False)
+async def page(service: Annotated[Service, Depends(get_service)]) -> HTMLResponse:
+    """The empty upload form."""
+    return HTMLResponse(service.render("form.html", exercises=service.listing, error=""))
+
+
+@router.post("/", response_class=HTMLResponse, include_in_schema=False)
+async def page_grade(request: Request, service: Annotated[Service, Depends(get_service)]) -> HTMLResponse:
+    """The page of a graded upload: scores, findings and pictures. The form is parsed here, not
+    by FastAPI, for its caps on files, fields and part sizes."""
+    check_multipart(request)
+    async with request.form(max_files=2, max_fields=40, max_part_size=MAX_FORM_FIELD) as form:
+        data, name = await page_shader(form, service.grading.max_source_bytes)
+        chosen = page_exercises(form, service.exercises)
+        widget = widget_from_form(form)
+    report = await grade_upload(service, data, name, chosen, widget, None, True)
+    pictures = await asyncio.to_thread(image_urls, report.images)
+    return HTMLResponse(
+        service.render(
+            "result.html",
+            report=report.to_dict(timing=False),
+            name=name,
+            images=pictures,
+            exercises=service.listing,
+        )
+    )

@@ -1,0 +1,146 @@
+"""What a running app keeps: the worker pool, the job store and its runner, the count of gradings
+in flight, the page templates and the teachers' token check, in one `Service` on `app.state`."""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import math
+import threading
+import time
+from concurrent.futures import Future
+from contextlib import ExitStack, suppress
+from pathlib import Path
+from typing import Any
+
+from fastapi import Request
+from fastapi.security import HTTPAuthorizationCredentials
+from jinja2 import Environment, FileSystemLoader, select_autoescape
+
+from grader.grading.exercises import load_exercises
+from grader.grading.job import GradeJob
+from grader.grading.pool import Runner, WorkerPool
+from grader.jobs.store import BatchRunner, JobStore
+from grader.report.catalog import catalog
+from grader.report.records import Report
+from grader.service.errors import BatchDisabled, ServiceBusy, Unauthorized
+from grader.service.settings import ServiceSettings
+
+_TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+
+class Service:
+    """The state a running app keeps: the pool, the store, the runner, and the count of
+    students' gradings waiting or running in the pool (under a lock: a grading's end is counted on
+    the pool's thread)."""
+
+    def __init__(self, settings: ServiceSettings, pool: Runner | None) -> None:
+        self.settings = settings
+        self.grading = settings.grading
+        self.table = load_exercises(self.grading.scenes_dir, self.grading.reference_dir)
+        self.exercises = sorted(self.table)
+        self.listing = catalog(self.grading)
+        self._pool = pool
+        self._resources = ExitStack()
+        self.store: JobStore | None = None
+        self.runner: BatchRunner | None = None
+        self.in_flight = 0
+        self._count = threading.Lock()
+        self.average_s = 1.0
+        self._templates = Environment(
+            loader=FileSystemLoader(_TEMPLATES), autoescape=select_autoescape(["html"])
+        )
+
+    @property
+    def pool(self) -> Runner:
+        """The worker pool (the one given, or the one `start` opened)."""
+        assert self._pool is not None, "the service is not started"
+        return self._pool
+
+    def start(self) -> None:
+        """Opens the pool (unless one was given), the job store, and the batch runner."""
+        if self._pool is None:
+            # Stopped, not closed, when the service stops: a restart resumes what was cut off.
+            self._pool = self._resources.enter_context(
+                WorkerPool(
+                    self.grading,
+                    jobs=self.settings.worker_count,
+                    max_tasks=self.settings.max_tasks,
+                    kill_grace_s=self.settings.kill_grace_s,
+                )
+            )
+        if self.settings.db_url is None:
+            self.settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self.store = JobStore(self.settings.database_url)
+        self.runner = BatchRunner(
+            self.store, self.pool, self.exercises, self.settings.worker_count, owner=self.settings.replica
+        )
+        self.runner.start()
+
+    def stop(self) -> None:
+        """Stops the runner, the pool it opened, and the store."""
+        if self.runner is not None:
+            self.runner.stop()
+        self._resources.close()
+        if self.store is not None:
+            self.store.close()
+
+    def render(self, template: str, **values: Any) -> str:
+        """A page from the templates folder."""
+        return self._templates.get_template(template).render(**values)
+
+    async def grade(self, job: GradeJob) -> Report:
+        """Grades in the pool without blocking the event loop; refuses past the queue's size."""
+        if self.in_flight >= self.settings.queue_size:
+            wait_s = math.ceil(self.average_s * (self.in_flight + 1) / self.settings.worker_count)
+            raise ServiceBusy(
+                f"the grader is busy ({self.in_flight} shaders are being graded); try again in {wait_s} s",
+                {"Retry-After": str(max(1, wait_s))},
+            )
+        started = time.perf_counter()
+        future = self.pool.submit(job)
+        with self._count:
+            self.in_flight += 1
+        # Counted until the worker is done, not until the client stops waiting: a client that
+        # disconnects leaves its job running (its report is kept for a retry).
+        future.add_done_callback(self._job_ended)
+        await _finished(future)
+        report = self.pool.result(job, future)
+        self.average_s = 0.8 * self.average_s + 0.2 * (time.perf_counter() - started)
+        return report
+
+    def _job_ended(self, _: Future[Any]) -> None:
+        with self._count:  # called on the pool's thread
+            self.in_flight -= 1
+
+    def check_token(self, credentials: HTTPAuthorizationCredentials | None) -> None:
+        """Lets a teacher's request through; raises BatchDisabled or Unauthorized otherwise."""
+        token = self.settings.token
+        if not token:
+            raise BatchDisabled(
+                "batch grading is turned off on this server: its configuration sets no GRADER_TOKEN"
+            )
+        if credentials is None or credentials.scheme.lower() != "bearer":
+            raise Unauthorized("batch grading needs the teachers' token: send 'Authorization: Bearer TOKEN'")
+        if not hmac.compare_digest(credentials.credentials.encode(), token.encode()):
+            raise Unauthorized("the token is not the one this server was given")
+
+
+async def get_service(request: Request) -> Service:
+    """The app's Service, for handlers as a dependency (`Depends(get_service)`)."""
+    service: Service = request.app.state.service
+    return service
+
+
+async def _finished(future: Future[Any]) -> None:
+    """Waits for a pool's future without blocking the event loop. (An asyncio future wrapping
+    it would hold the job's exception, and log it when collected, since pool.result reads it.)"""
+    loop = asyncio.get_running_loop()
+    done = asyncio.Event()
+
+    def wake(_: Future[Any]) -> None:
+        with suppress(RuntimeError):  # the loop closed: the service stopped meanwhile
+            loop.call_soon_threadsafe(done.set)
+
+    future.add_done_callback(wake)
+    await done.wait()
