@@ -9,7 +9,7 @@ from typing import Literal
 import numpy as np
 from pyglm import glm
 
-from grader.engine.gl import Draw, Interface
+from grader.engine.protocol import Draw, Interface
 from grader.engine.scene import HostState, Scene
 
 LightSpace = Literal["SCA", "SCO"]
