@@ -278,7 +278,7 @@ def mutants(exercises: tuple[int, ...], out: Path | None, seed: int | None) -> N
 @click.option(
     "--goldens",
     type=click.Path(file_okay=False, path_type=Path),
-    help="Folder of the golden images and known_gaps.toml (default: tests/golden).",
+    help="Folder of the golden images and known_gaps.toml (default: the scenes' selftest/).",
 )
 @click.option("--quiet", "-q", is_flag=True, help="Print only failures and known gaps, and the summary.")
 @_seed

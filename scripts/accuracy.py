@@ -136,7 +136,7 @@ and `tests/test_corpus.py` assert the same properties on every CI run.
 
 ## The oracle agrees with the reference shaders
 
-`grader/_oracle.py` is the lab's formula in float64 numpy, fed the same scene data. On every variant
+`grader/oracle.py` is the lab's formula in float64 numpy, fed the same scene data. On every variant
 of every exercise, over Patricio, the floor and the wall (vertices where the formula is defined):
 
 {chr(10).join(agreement)}
@@ -146,7 +146,7 @@ dot(R, V) within 1e-6 of 0, e.g. a grazing light), float32 and float64 can take 
 of a guard: the colour then differs by as much as the sample's sensitivity (how far its colour
 moves under perturbations of 1e-4), which is also the slack the grader gives it. The column
 "max off a branch's slack" takes that sensitivity off at such samples only (`branch_slack` in
-`grader/_oracle.py`); `tests/test_accuracy.py` and `grader selftest` require it under 1e-4.
+`grader/oracle.py`); `tests/test_accuracy.py` and `grader selftest` require it under 1e-4.
 
 ## Mutation score
 

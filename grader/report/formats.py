@@ -33,6 +33,7 @@ from grader.report.records import (
     ExerciseResult,
     Report,
     SubmissionReport,
+    format_points,
 )
 from grader.report.text import submission_text
 
@@ -193,7 +194,7 @@ def to_prairielearn(result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES) 
             }
         )
     score = result.score / result.max_score if result.max_score else 0.0
-    summary = [f"{result.score:g} / {result.max_score:g} points"]
+    summary = [f"{format_points(result.score)} / {format_points(result.max_score)} points"]
     for shader in result.shaders:
         summary.extend(_findings(shader.report))
         if not shader.report.compile.ok:
@@ -324,7 +325,7 @@ def to_junit(result: Graded, *, name: str = "grader") -> str:
                 case = JUnitCase(
                     name=check.title,
                     classname=_classname(shader.name, exercise.exercise),
-                    output=f"{check.score:g} / {check.max_score:g} points",
+                    output=f"{format_points(check.score)} / {format_points(check.max_score)} points",
                 )
                 if exercise.status != STATUS_GRADED:
                     kind = exercise.status
@@ -335,8 +336,8 @@ def to_junit(result: Graded, *, name: str = "grader") -> str:
                     case.failure = (check.message, check_feedback(report, exercise, check))
                 cases.append(case)
             properties = {
-                "score": f"{exercise.score:g}",
-                "max_score": f"{exercise.max_score:g}",
+                "score": format_points(exercise.score),
+                "max_score": format_points(exercise.max_score),
                 "status": exercise.status,
             }
             if exercise.mistake is not None:

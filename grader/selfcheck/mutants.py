@@ -242,7 +242,7 @@ def mutants_markdown(results: list[MutantResult], command: str) -> str:
         f"Produced by `{command}`.",
         "",
         "Mutants are derived automatically from each exercise's reference shader "
-        "(`grader/_mutants.py`) and graded like a student's shader, with the correct widget "
+        "(`grader/selfcheck/mutants.py`) and graded like a student's shader, with the correct widget "
         "values. Killed: loses points. Equivalent: its outputs equal the reference's on every "
         "variant the exercise grades under (the reason comes from probing other inputs). "
         "Survivor: differs, yet loses no points (a hole in the variants).",

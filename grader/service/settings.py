@@ -10,7 +10,12 @@ from typing import Any
 
 from grader.batch import ZipLimits
 from grader.grading.pool import KILL_GRACE_S
-from grader.settings import PROJECT_ROOT, Settings
+from grader.settings import DATA_ROOT, PACKAGED_DATA, PROJECT_ROOT, Settings
+
+
+def _default_data_dir() -> Path:
+    """data/ of the checkout; for an installed wheel, data/ in the folder the service runs in."""
+    return Path.cwd() / "data" if DATA_ROOT == PACKAGED_DATA else PROJECT_ROOT / "data"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -22,7 +27,7 @@ class ServiceSettings:
     port: int = 8000
     token: str | None = None
     """Bearer token teachers send to POST /batch and GET /batch/{id}; batch jobs are off without."""
-    data_dir: Path = PROJECT_ROOT / "data"
+    data_dir: Path = field(default_factory=_default_data_dir)
     db_url: str | None = None
     """SQLAlchemy URL of the job store; by default a SQLite file in data_dir."""
     workers: int | None = None
