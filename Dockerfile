@@ -45,5 +45,5 @@ ENV PATH=/app/.venv/bin:$PATH \
     GRADER_DATA_DIR=/var/lib/grader
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
-    CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/', timeout=4)"]
+    CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4)"]
 CMD ["grader", "serve", "--host", "0.0.0.0", "--port", "8000"]

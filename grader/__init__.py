@@ -25,7 +25,6 @@ from grader.errors import (
 from grader.grading.grader import Grader
 from grader.grading.job import GradeJob
 from grader.grading.pool import LocalRunner, Runner, WorkerPool
-from grader.platforms.gradescope import build_gradescope_bundle, run_autograder
 from grader.report.classes import StudentResult, results_csv, results_json
 from grader.report.formats import to_gradescope, to_junit, to_prairielearn
 from grader.report.records import (
@@ -111,9 +110,14 @@ __all__ = [
 
 def __getattr__(name: str) -> object:
     # The HTTP service is imported only when asked for: FastAPI and its kin cost ~0.6 s, which
-    # every worker process and every `grader grade` would otherwise pay.
+    # every worker process and every `grader grade` would otherwise pay. Gradescope's module is
+    # also run as `python -m grader.platforms.gradescope`, which warns if the package imported it.
     if name in ("ServiceSettings", "create_app"):
         from . import service
 
         return getattr(service, name)
+    if name in ("build_gradescope_bundle", "run_autograder"):
+        from .platforms import gradescope
+
+        return getattr(gradescope, name)
     raise AttributeError(f"module 'grader' has no attribute {name!r}")

@@ -117,9 +117,11 @@ def _zip_students(
     if len(entries) > limits.max_entries:
         raise InvalidClass(f"the zip holds {len(entries)} entries; the limit is {limits.max_entries}")
     paths = [(info, parts) for info in entries if (parts := _zip_parts(info)) is not None]
-    kept = [parts for _, parts in paths if wanted("/".join(parts))]
-    if len({parts[0] for parts in kept}) == 1 and all(len(parts) > 2 for parts in kept):
-        paths = [(info, parts[1:]) for info, parts in paths]  # a zip of the class folder itself
+    # A zip of the class folder itself: every shader (or, with none, every file) is below one
+    # top folder and none sits directly in it.
+    basis = [parts for _, parts in paths if wanted("/".join(parts))] or [parts for _, parts in paths]
+    if len({parts[0] for parts in basis}) == 1 and all(len(parts) > 2 for parts in basis):
+        paths = [(info, parts[1:]) for info, parts in paths]
     budget = limits.max_total_bytes
     classes: dict[str, dict[str, bytes]] = {}
     for info, parts in paths:

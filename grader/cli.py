@@ -1,9 +1,13 @@
-"""The command line: a thin layer over the library. Usage errors exit with 2 and one line;
-a grading that ran exits with 0 whatever the shader did."""
+"""The command line: a thin layer over the library.
+
+Exit status: 0 when grading ran, whatever the shader did (a compile error is a result); 1 when
+the score is below --min-score; 2 for a usage error, with one line saying why; 3 when the grader
+itself failed (a worker died, a bug), with the reason and never a grade."""
 
 from __future__ import annotations
 
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -11,13 +15,13 @@ from typing import Any
 import click
 from tqdm import tqdm
 
-from grader.errors import GraderError, UsageError
+from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError
 from grader.grading.exercises import select
 from grader.grading.pool import WorkerPool
 from grader.report.catalog import catalog
-from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, render, to_junit
+from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, prairielearn_not_gradable, render, to_junit
 from grader.report.images import save_images
-from grader.report.records import format_points
+from grader.report.records import SubmissionReport, format_points
 from grader.settings import Settings
 from grader.submission.files import HandIn
 from grader.submission.widget import load_widget_file
@@ -35,7 +39,26 @@ def _settings(seed: int | None, model: Path | None, time_limit: float | None) ->
     return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
 
 
-@click.group()
+GRADER_FAILED = 3
+"""Exit status when the grader itself failed: no grade was given."""
+
+
+class _Commands(click.Group):
+    """The commands, where a fault of the grader's own is an error with its traceback and exit
+    status 3, never a traceback with Python's status 1 (the status of a low score)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit, KeyboardInterrupt):
+            raise
+        except Exception:
+            logging.getLogger("grader").exception("the grader failed")
+            click.echo("grader: the grader failed (the traceback is above); nothing was graded", err=True)
+            sys.exit(GRADER_FAILED)
+
+
+@click.group(cls=_Commands)
 @click.version_option(package_name="glsl-lighting-grader")
 def main() -> None:
     """Autograder for the GLSL lighting lab (OpenGL session 3.1)."""
@@ -80,7 +103,7 @@ def _passing(min_score: str, max_score: float) -> float:
     "exercises",
     type=int,
     multiple=True,
-    help="Exercise to grade (repeatable); all six when absent.",
+    help="Exercise to grade (repeatable); without it, exN.vert's own exercise, or all six.",
 )
 @click.option(
     "--widget",
@@ -124,24 +147,58 @@ def grade(
     model: Path | None,
     time_limit: float | None,
 ) -> None:
-    """Grade SHADER on the given exercises. SHADER is a .vert file or a folder (a student's
-    repository): there exN.vert is graded on exercise N and shaders/basicLlumShader.vert on the
-    others, with the folder's widget.json. Exit status: 0 when grading ran, 1 when the score is
-    below --min-score, 2 for a usage error."""
+    """Grade SHADER on the given exercises. SHADER is a .vert file (exN.vert: exercise N unless
+    -e says otherwise), `-` for standard input, or a folder (a student's repository): there
+    exN.vert is graded on exercise N and shaders/basicLlumShader.vert on the others, with the
+    folder's widget.json. Exit status: 0 when grading ran, 1 when the score is below
+    --min-score, 2 for a usage error, 3 when the grader itself failed."""
     settings = _settings(seed, model, time_limit)
     try:
-        handed_in = HandIn.from_path(shader, settings.max_source_bytes)
+        handed_in = _handed_in(shader, settings)
         values = load_widget_file(widget) if widget is not None else None
+        _check_model(settings)
         pictures = images is not None or fmt == "prairielearn"
         with WorkerPool(settings, jobs=1, warm=False) as pool:
             result = grade_submission(handed_in, pool, exercises=exercises, widget=values, images=pictures)
     except UsageError as exc:
+        if fmt == "prairielearn":  # PrairieLearn shows a grading failure where results are missing
+            _emit(json.dumps(prairielearn_not_gradable(str(exc))), out)
+            if isinstance(exc, InvalidSubmission):
+                sys.exit(0)  # the student's doing, and said where the student reads it
         raise _Usage(str(exc)) from None
     _emit(render(result, fmt), out)
     if junit is not None:
         junit.write_text(to_junit(result), encoding="utf-8")
     if images is not None:
         save_images(result.images, images)
+    _exit_status(result, min_score)
+
+
+def _handed_in(shader: Path, settings: Settings) -> HandIn:
+    """The submission at SHADER, or a shader on standard input for `-`."""
+    if str(shader) == "-":
+        return HandIn.shader(sys.stdin.buffer.read(settings.max_source_bytes + 1), "stdin.vert")
+    return HandIn.from_path(shader, settings.max_source_bytes)
+
+
+def _check_model(settings: Settings) -> None:
+    """A teacher's model is read once here, so that a broken one is a usage error, not every
+    worker's failure."""
+    if settings.model_path is not None:
+        from grader.engine.scene import Scene
+
+        try:
+            Scene.load(settings.scenes_dir, settings.model_path)
+        except SceneError as exc:
+            raise UsageError(str(exc)) from None
+
+
+def _exit_status(result: SubmissionReport, min_score: str | None) -> None:
+    if not result.gradable:
+        click.echo(
+            "grader: the grader failed on this submission (see the report); this is not a grade", err=True
+        )
+        sys.exit(GRADER_FAILED)
     if min_score is not None and result.score < _passing(min_score, result.max_score):
         click.echo(
             f"grader: {format_points(result.score)} / {format_points(result.max_score)} points "

@@ -179,7 +179,7 @@ mistakes give the same outputs (reflect(L, N) and a flipped V both negate R.V), 
 ## Determinism
 
 The same input with the same seed gives a byte-identical JSON report, timing fields aside, from the
-same process or a fresh one: `tests/test_grading.py::test_a_fresh_grader_gives_the_same_report`.
+same process or a fresh one: `tests/test_grader.py::test_a_fresh_grader_gives_the_same_report`.
 """
     (ROOT / "docs" / "accuracy.md").write_text(text, encoding="utf-8")
     print(f"docs/accuracy.md written; mistakes named {named}")

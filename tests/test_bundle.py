@@ -148,6 +148,11 @@ def test_dockerfile_serves_as_a_non_root_user():
     assert "NVIDIA_DRIVER_CAPABILITIES" in DOCKERFILE.read_text()
 
 
+def test_dockerfile_healthcheck_probes_health():
+    (check,) = [rest for keyword, rest in instructions() if keyword == "HEALTHCHECK"]
+    assert "http://127.0.0.1:8000/health'" in check
+
+
 def test_dockerignore_keeps_what_the_image_needs():
     ignored = (ROOT / ".dockerignore").read_text().split()
     assert ".venv" in ignored and ".git" in ignored

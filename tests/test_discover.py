@@ -37,9 +37,11 @@ def touch(root: Path, *names: str) -> None:
         path.write_bytes(SHADER)
 
 
-def test_a_shader_alone_is_graded_on_the_chosen_exercises_whatever_its_name():
+def test_a_shader_alone_is_graded_on_the_chosen_exercises_or_the_one_its_name_says():
     alone = plan(HandIn.shader(SHADER, "ex2.vert"), EXERCISES, (5, 1), LIMIT)
     assert graded(alone) == [("ex2.vert", (5, 1))] and alone.single
+    assert graded(plan(HandIn.shader(SHADER, "Ex2.vert"), EXERCISES, (), LIMIT)) == [("Ex2.vert", (2,))]
+    assert graded(plan(HandIn.shader(SHADER, "ex9.vert"), EXERCISES, (), LIMIT)) == [("ex9.vert", EXERCISES)]
     assert graded(plan(HandIn.shader(SHADER, "mine.vert"), EXERCISES, (), LIMIT)) == [
         ("mine.vert", EXERCISES)
     ]

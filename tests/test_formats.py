@@ -28,6 +28,7 @@ from grader.report.formats import (
 from grader.report.records import CheckResult, CompileResult, ExerciseResult, GradedShader, SubmissionReport
 
 SCHEMA = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "junit.xsd")
+JENKINS = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "jenkins-junit.xsd")
 GRADER = [sys.executable, "-m", "grader.cli"]
 
 
@@ -124,6 +125,8 @@ def _check_prairielearn(data: dict, max_bytes: int = PRAIRIELEARN_MAX_BYTES) -> 
     for image in data["images"]:
         assert set(image) == {"label", "url"}
         assert _png(image["url"]).format == "PNG"
+    if "format_errors" in data:
+        assert data["gradable"] is False and all(isinstance(e, str) and e for e in data["format_errors"])
 
 
 def test_prairielearn_results_with_pictures(reports):
@@ -138,11 +141,13 @@ def test_prairielearn_results_with_pictures(reports):
     assert _png(data["images"][0]["url"]).size == (256, 256)
 
 
-def test_a_compile_error_is_gradable_with_no_points(reports):
+def test_a_compile_error_is_not_gradable_and_lists_the_compilers_messages(reports):
+    # PrairieLearn's convention: a typo does not use up an attempt; the reason is shown.
     data = to_prairielearn(reports["broken"])
     _check_prairielearn(data)
-    assert data["gradable"] is True and data["score"] == 0.0
+    assert data["gradable"] is False and data["score"] == 0.0
     assert "does not compile" in data["message"]
+    assert data["format_errors"] and all("line" in e or "compile" in e for e in data["format_errors"])
 
 
 def test_a_grader_failure_is_not_gradable(reports):
@@ -188,9 +193,10 @@ def test_prairielearn_budget_is_respected_even_when_tiny(reports):
 
 def _check_junit(text: str) -> ET.Element:
     SCHEMA.validate(text)
+    JENKINS.validate(text)
     root = ET.fromstring(text)
     suites = root.findall("testsuite")
-    for key in ("tests", "failures", "errors", "skipped"):
+    for key in ("tests", "failures", "errors"):
         assert int(root.get(key)) == sum(int(s.get(key)) for s in suites)
     for suite in suites:
         cases = suite.findall("testcase")
@@ -246,10 +252,13 @@ def test_junit_escapes_markup_and_drops_control_characters():
 
 def test_the_schema_says_no():
     """A negative control: the validator rejects what breaks the layout."""
-    counts = 'tests="1" failures="0" errors="0" skipped="0" time="0"'
+    counts = 'tests="1" failures="0" errors="0" time="0"'
     case = '<testcase name="n" time="0"/>'  # no classname
-    bad = f'<testsuites name="x" {counts}><testsuite name="s" {counts}>{case}</testsuite></testsuites>'
-    assert not SCHEMA.is_valid(bad)
+    suite = f'<testsuite name="s" {counts} skipped="0">{case}</testsuite>'
+    assert not SCHEMA.is_valid(f'<testsuites name="x" {counts}>{suite}</testsuites>')
+    # Jenkins' xunit rejects skipped on <testsuites> (what the grader once wrote).
+    assert JENKINS.is_valid(f'<testsuites name="x" {counts}>{suite}</testsuites>')
+    assert not JENKINS.is_valid(f'<testsuites name="x" {counts} skipped="0">{suite}</testsuites>')
 
 
 # ---- the command line ------------------------------------------------------------------------

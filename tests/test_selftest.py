@@ -31,6 +31,7 @@ from grader.selfcheck.selftest import (
 )
 
 SCHEMA = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "junit.xsd")
+JENKINS = xmlschema.XMLSchema(ROOT / "tests" / "schemas" / "jenkins-junit.xsd")
 MISTAKE = Mistake("ambient_missing", "The ambient term is missing", "", (), None)
 
 
@@ -129,6 +130,7 @@ def test_exercise_1_holds_on_this_driver(grader, goldens):
     assert "selftest OK" in selftest.summary()
     root = ET.fromstring(selftest.to_junit())
     SCHEMA.validate(selftest.to_junit())
+    JENKINS.validate(selftest.to_junit())
     assert [s.get("name") for s in root.findall("testsuite")] == ["selftest: Exercise 1"]
     assert int(root.get("tests")) == len(selftest.results) and root.get("failures") == "0"
 
@@ -183,6 +185,7 @@ def test_selftest_passes_on_this_installation(tmp_path):
     assert lines[0].startswith("driver: ") and lines[1].startswith("seed: ")
     assert lines[-1].startswith("selftest OK: ")
     SCHEMA.validate(str(junit))
+    JENKINS.validate(str(junit))
     root = ET.parse(junit).getroot()
     suites = [s.get("name") for s in root.findall("testsuite")]
     assert suites == [f"selftest: Exercise {n}" for n in range(1, 7)] + ["selftest: All exercises"]

@@ -118,8 +118,11 @@ def test_grade_forwards_the_fields_and_answers_the_report_with_images(fake):
     assert url.startswith("data:image/png;base64,")
     picture = Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1])))
     assert picture.size == (4, 4)
-    without = client.post("/grade", files=upload(), data={"images": "false"}).json()
+    without = client.post("/grade", files=upload("phong.vert"), data={"images": "false"}).json()
     assert without["images"] == {} and len(without["exercises"]) == 6
+    # exN.vert alone means exercise N, as on every path, unless exercises are asked for.
+    alone = client.post("/grade", files=upload("ex1.vert"), data={"images": "false"}).json()
+    assert [e["exercise"] for e in alone["exercises"]] == [1]
 
 
 @pytest.mark.parametrize(

@@ -195,19 +195,49 @@ def to_prairielearn(result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES) 
         )
     score = result.score / result.max_score if result.max_score else 0.0
     summary = [f"{format_points(result.score)} / {format_points(result.max_score)} points"]
+    summary.extend(result.problems)
+    format_errors = []
     for shader in result.shaders:
         summary.extend(_findings(shader.report))
         if not shader.report.compile.ok:
             summary.append(f"{shader.name or 'The shader'}: {_not_run(shader.report)}")
+            format_errors.extend(_compile_errors(shader.name, shader.report))
     data: dict[str, Any] = {
-        "gradable": result.gradable,
+        # A shader that does not compile is not graded, so the attempt is not used up (PL's way).
+        "gradable": result.gradable and not format_errors,
         "score": min(1.0, max(0.0, round(score, 4))),
         "message": "\n".join(summary),
         "output": submission_text(result),
         "tests": tests,
         "images": [],
     }
+    if format_errors:
+        data["format_errors"] = format_errors
     return _fit(data, _pictures(result), max_bytes)
+
+
+def _compile_errors(name: str, report: Report) -> list[str]:
+    """Each compiler message of a shader, with the student's line, as PrairieLearn lists them."""
+    where = f"{name}: " if name else ""
+    errors = [
+        f"{where}line {e['line']}: {e['message']}" if e.get("line") else f"{where}{e['message']}"
+        for e in report.compile.errors
+    ]
+    return errors or [f"{where}{report.compile.explanation or 'the shader does not compile'}"]
+
+
+def prairielearn_not_gradable(message: str) -> dict[str, Any]:
+    """PrairieLearn's results for a submission that cannot be graded as handed in (nothing to
+    grade, several unnamed shaders, no shader text): not gradable, so the attempt is not used
+    up, and the reason where the student sees it."""
+    return {
+        "gradable": False,
+        "score": 0.0,
+        "message": message,
+        "format_errors": [message],
+        "output": message,
+        "tests": [],
+    }
 
 
 def _fit(data: dict[str, Any], pictures: list[tuple[str, np.ndarray]], max_bytes: int) -> dict[str, Any]:
@@ -301,7 +331,8 @@ def junit_xml(suites: Sequence[JUnitSuite], name: str) -> str:
             if case.output:
                 ET.SubElement(item, "system-out").text = _clean(case.output)
     for key, value in totals.items():
-        root.set(key, str(value))
+        if key != "skipped":  # Jenkins' xunit schema allows skipped on a testsuite, not here
+            root.set(key, str(value))
     root.set("time", _seconds(total_time))
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

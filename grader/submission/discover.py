@@ -2,7 +2,8 @@
 which widget values. Every way in (the command line, the service, a class, Gradescope,
 PrairieLearn) reads a submission into a `HandIn` and plans it here.
 
-- A shader handed in alone is graded on the exercises asked for (all when none are).
+- A shader handed in alone is graded on the exercises asked for; when none are, `exN.vert` on
+  exercise N and any other name on all of them.
 - In a set of files (a folder, a student's part of a class zip), at any depth, shallowest first:
   - `exN.vert` (any case) is graded on exercise N;
   - the course skeleton's `shaders/basicLlumShader.vert`, or else the one other `.vert` nearest
@@ -77,6 +78,9 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
     wanted = tuple(dict.fromkeys(chosen)) or tuple(sorted(exercises))
     if handed_in.single:
         ((name, data),) = handed_in.files.items()
+        match = EXERCISE_FILE.match(PurePosixPath(name).name)
+        if match and not chosen and int(match[1]) in exercises:
+            wanted = (int(match[1]),)
         return Plan((_shader(name, wanted, data, max_source_bytes),), single=True)
     problems: list[str] = []
     widget, widget_name = _widget(handed_in, problems)
