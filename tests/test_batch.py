@@ -193,6 +193,15 @@ def test_rows_csv_and_json():
     assert again == rows
 
 
+def test_csv_cells_are_never_formulas():
+    rows = [
+        StudentResult(name, {1: 1.0}, 1.0, 10.0, "graded", "-x") for name in ("=1+2", "+a", "@b", "\tc", "ok")
+    ]
+    table = list(csv.reader(io.StringIO(results_csv(rows, [1]))))[1:]
+    assert [r[0] for r in table] == ["'=1+2", "'+a", "'@b", "'\tc", "ok"]
+    assert all(r[-1] == "'-x" for r in table)
+
+
 def test_grader_batch_grades_a_class_quietly(tmp_path):
     folder = tmp_path / "class"
     for student, files in {

@@ -97,8 +97,16 @@ def results_csv(results: Sequence[StudentResult], exercises: Sequence[int]) -> s
     writer.writerow(csv_columns(exercises))
     for row in results:
         scores = ["" if row.scores.get(n) is None else format_points(row.scores[n] or 0.0) for n in exercises]
-        writer.writerow([row.student, *scores, format_points(row.total), row.status, row.message])
+        writer.writerow(
+            [_text(row.student), *scores, format_points(row.total), row.status, _text(row.message)]
+        )
     return out.getvalue()
+
+
+def _text(cell: str) -> str:
+    """A cell a spreadsheet shows as text, never runs as a formula (OWASP's CSV injection advice):
+    a student folder named `=1+2` stays `=1+2` on screen."""
+    return f"'{cell}" if cell[:1] in ("=", "+", "-", "@", "\t", "\r") else cell
 
 
 def results_json(results: Sequence[StudentResult]) -> str:
