@@ -138,6 +138,10 @@ def test_grade_forwards_the_fields_and_answers_the_report_with_images(fake):
         ({"files": upload(), "data": {"widget": "{not json"}}, 422, "widget values are not valid JSON"),
         ({"files": upload(), "data": {"widget": '{"key_moves": {"K": 1}}'}}, 422, "key_moves.K must be"),
         ({"files": upload(), "data": {"seed": "soon"}}, 400, "seed must be a whole number"),
+        ({"files": upload(), "data": {"exercise": "\u00b2"}}, 422, "unknown exercise"),
+        ({"files": upload(), "data": {"exercise": "9" * 400}}, 422, "unknown exercise"),
+        ({"files": upload(), "data": {"seed": str(2**63)}}, 400, "from 0 to 9223372036854775807"),
+        ({"files": upload(), "data": {"seed": "-1"}}, 400, "seed must be a whole number"),
         (
             {"data": {"exercise": "1"}, "files": {"other": ("x", b"y")}},
             422,

@@ -17,6 +17,8 @@ from grader.submission.widget import load_widget_text, parse_widget
 
 # Text fields of a form (a pasted shader, widget JSON).
 MAX_FORM_FIELD = 1024 * 1024
+MAX_SEED = 2**63
+"""Seeds are stored with batch jobs as 64-bit integers."""
 
 
 def exercise_numbers(values: list[str] | None, known: list[int]) -> tuple[int, ...]:
@@ -26,7 +28,7 @@ def exercise_numbers(values: list[str] | None, known: list[int]) -> tuple[int, .
         text = value.strip()
         if not text:
             continue
-        if not text.isdigit():
+        if not (text.isascii() and text.isdigit()) or len(text) > 3:  # "²" is a digit to isdigit
             listed = ", ".join(str(n) for n in known)
             raise UnknownExercise(f"unknown exercise {text!r}; the exercises are {listed}")
         numbers.append(int(text))
@@ -37,10 +39,10 @@ def seed_of(value: str | None) -> int | None:
     """The seed field as a whole number, or None when absent or blank."""
     if value is None or not value.strip():
         return None
-    try:
-        return int(value.strip())
-    except ValueError:
-        raise RequestError(f"the seed must be a whole number, got {value!r}") from None
+    text = value.strip()
+    if not (text.isascii() and text.isdigit()) or int(text) >= MAX_SEED:
+        raise RequestError(f"the seed must be a whole number from 0 to {MAX_SEED - 1}, got {value!r}")
+    return int(text)
 
 
 def widget_of(text: str | None) -> dict[str, Any]:
