@@ -85,6 +85,38 @@ def test_a_student_whose_files_sit_in_a_sub_folder_is_found():
     assert graded(planned({"src/ex1.vert": SHADER})) == [("src/ex1.vert", (1,))]
 
 
+def test_a_folder_named_for_exercises_serves_them():
+    # One file often serves several exercises: folders named Ex2_3_4, Ex5_6 (real hand-ins).
+    skeleton = "shaders/basicLlumShader.vert"
+    found = planned(
+        {
+            f"Ex1/{skeleton}": SHADER,
+            f"Ex2_3_4/{skeleton}": SHADER,
+            f"Ex5-6/{skeleton}": SHADER,
+            "ex4.vert": SHADER,
+        }
+    )
+    assert graded(found) == [
+        (f"Ex1/{skeleton}", (1,)),
+        (f"Ex2_3_4/{skeleton}", (2, 3)),
+        ("ex4.vert", (4,)),
+        (f"Ex5-6/{skeleton}", (5, 6)),
+    ]
+    assert found.problems == ()
+    spanish = planned(
+        {"Ejercicio_2/phong.vert": SHADER, "exercici 5/final.vert": SHADER, "notes/a.vert": SHADER}
+    )
+    assert graded(spanish) == [
+        ("Ejercicio_2/phong.vert", (2,)),
+        ("exercici 5/final.vert", (5,)),
+        ("notes/a.vert", (1, 3, 4, 6)),
+    ]
+    unknown = planned({"Ex9/shaders/basicLlumShader.vert": SHADER})
+    assert graded(unknown) == [("Ex9/shaders/basicLlumShader.vert", EXERCISES)]
+    tie = planned({"Ex2/a.vert": SHADER, "Ex2_3/b.vert": SHADER})
+    assert "two folders for exercise 2: Ex2 and Ex2_3" in tie.problems
+
+
 def test_chosen_exercises_limit_the_files():
     found = planned({"ex1.vert": SHADER, "ex2.vert": SHADER, "ex3.vert": SHADER}, (3, 1))
     assert graded(found) == [("ex3.vert", (3,)), ("ex1.vert", (1,))]

@@ -6,6 +6,8 @@ PrairieLearn) reads a submission into a `HandIn` and plans it here.
   exercise N and any other name on all of them.
 - In a set of files (a folder, a student's part of a class zip), at any depth, shallowest first:
   - `exN.vert` (any case) is graded on exercise N;
+  - a shader in a folder named for exercises (`Ex2_3_4`, `Ex5-6`, `exercici1`) on those, where no
+    `exN.vert` covers them (one file often serves several exercises);
   - the course skeleton's `shaders/basicLlumShader.vert`, or else the one other `.vert` nearest
     the top, on every exercise no `exN.vert` covers;
   - `widget.json` holds the values set on the C++ side, for every shader.
@@ -30,6 +32,10 @@ from grader.submission.widget import WIDGET_FILE, load_widget_bytes
 SKELETON_SHADER = PurePosixPath("shaders") / "basicLlumShader.vert"
 """Where the course's skeleton keeps the vertex shader the student edits."""
 EXERCISE_FILE = re.compile(r"^ex(\d+)\.vert$", re.IGNORECASE)
+EXERCISE_FOLDER = re.compile(
+    r"^(?:exercicis?|exercises?|ejercicios?|ex|ej)[\s_.-]*(\d{1,2}(?:[\s_.,+&-]+\d{1,2})*)$", re.IGNORECASE
+)
+"""A folder named for the exercises its shader serves: Ex2_3_4, Ex5-6, exercici1, Ejercicio_3."""
 
 
 @dataclass(frozen=True)
@@ -85,34 +91,82 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
     problems: list[str] = []
     widget, widget_name = _widget(handed_in, problems)
     shaders = [p for p in handed_in.files if p.lower().endswith(".vert")]
-    numbered: dict[int, list[str]] = {}
-    others: list[str] = []
-    for path in shaders:
-        match = EXERCISE_FILE.match(PurePosixPath(path).name)
-        if match is None:
-            others.append(path)
-        elif int(match[1]) in exercises:
-            numbered.setdefault(int(match[1]), []).append(path)
-        else:
-            known = ", ".join(str(n) for n in sorted(exercises))
-            problems.append(f"{path}: there is no exercise {int(match[1])} (the exercises are {known})")
-    graded: list[tuple[str, tuple[int, ...]]] = []
+    found = _Found(shaders, exercises, problems)
+    assigned: dict[str, list[int]] = {}
     for number in wanted:
-        found = _shallowest(numbered.get(number, []), f"ex{number}.vert files", problems)
-        if found is not None:
-            graded.append((found, (number,)))
-    rest = tuple(n for n in wanted if n not in {e for _, (e,) in graded})
-    lone = _lone(others, problems)
+        chosen_file = found.named(number) or found.in_folder(number)
+        if chosen_file is not None:
+            assigned.setdefault(chosen_file, []).append(number)
+    rest = tuple(n for n in wanted if not any(n in numbers for numbers in assigned.values()))
+    lone = _lone(found.others, problems)
     if lone is not None and rest:
-        graded.append((lone, rest))
+        assigned.setdefault(lone, []).extend(rest)
     elif lone is not None and not chosen:
         problems.append(f"{lone} not graded: the exN.vert files cover every exercise")
-    elif rest and chosen and not problems:
+    elif rest and chosen:
         problems.append(f"no ex{rest[0]}.vert and no {SKELETON_SHADER.as_posix()}")
     if not shaders:
         problems.append("no .vert file")
-    files = tuple(_shader(name, numbers, handed_in.files[name], max_source_bytes) for name, numbers in graded)
+    files = tuple(
+        _shader(name, tuple(numbers), handed_in.files[name], max_source_bytes)
+        for name, numbers in assigned.items()
+    )
     return Plan(files, widget, widget_name, tuple(problems))
+
+
+class _Found:
+    """A submission's shaders sorted by what claims an exercise: the file's own name (exN.vert),
+    a folder named for exercises (`Ex2_3_4`, `exercici5`, `Ex5-6`: one file serving several), or
+    nothing (the skeleton's or a lone shader, for the exercises nothing else covers)."""
+
+    def __init__(self, shaders: list[str], exercises: Sequence[int], problems: list[str]) -> None:
+        self.problems = problems
+        self.numbered: dict[int, list[str]] = {}
+        self.folders: dict[str, tuple[set[int], list[str]]] = {}
+        self.others: list[str] = []
+        self._folder_choice: dict[str, str | None] = {}
+        known = ", ".join(str(n) for n in sorted(exercises))
+        for path in shaders:
+            match = EXERCISE_FILE.match(PurePosixPath(path).name)
+            if match is not None and int(match[1]) in exercises:
+                self.numbered.setdefault(int(match[1]), []).append(path)
+            elif match is not None:
+                problems.append(f"{path}: there is no exercise {int(match[1])} (the exercises are {known})")
+            elif (folder := _exercise_folder(path, exercises)) is not None:
+                self.folders.setdefault(folder[0], (folder[1], []))[1].append(path)
+            else:
+                self.others.append(path)
+
+    def named(self, number: int) -> str | None:
+        return _shallowest(self.numbered.get(number, []), f"ex{number}.vert files", self.problems)
+
+    def in_folder(self, number: int) -> str | None:
+        """The shader of the folder named for `number`, when one folder is."""
+        folders = [f for f, (numbers, _) in self.folders.items() if number in numbers]
+        if not folders:
+            return None
+        if len(folders) > 1:
+            self.problems.append(f"two folders for exercise {number}: {' and '.join(sorted(folders)[:2])}")
+            return None
+        folder = folders[0]
+        if folder not in self._folder_choice:
+            self._folder_choice[folder] = _lone(self.folders[folder][1], self.problems)
+        return self._folder_choice[folder]
+
+
+def _exercise_folder(path: str, exercises: Sequence[int]) -> tuple[str, set[int]] | None:
+    """The nearest folder above `path` whose name lists exercises, and the known ones it lists."""
+    parts = PurePosixPath(path).parts
+    for depth in range(len(parts) - 1, 0, -1):
+        match = EXERCISE_FOLDER.match(parts[depth - 1])
+        if match is not None:
+            numbers = set()
+            for group in re.split(r"[\s_.,+&]+", match[1]):
+                low, _, high = group.partition("-")
+                numbers.update(range(int(low), int(high or low) + 1))
+            if numbers & set(exercises):
+                return "/".join(parts[:depth]), numbers & set(exercises)
+    return None
 
 
 def nothing_to_grade(handed_in: HandIn, found: Plan) -> InvalidSubmission:
