@@ -21,10 +21,11 @@ from grader.errors import InvalidClass
 from grader.grading.exercises import Exercise
 from grader.grading.pool import Runner
 from grader.report.classes import StudentResult, student_result
+from grader.report.records import SubmissionReport
 from grader.settings import Settings
 from grader.submission.discover import Plan, ShaderFile, plan
 from grader.submission.files import HandIn, limit, wanted
-from grader.submit import ClassGrading, exercise_table, prepare_plan
+from grader.submit import ClassGrading, Prepared, exercise_table, prepare_plan
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -183,15 +184,15 @@ def grade_class(
     return [r for r in results if r is not None]
 
 
-def prepare_work(work: StudentWork, table: dict[int, Exercise], seed: int | None) -> Any:
+def prepare_work(work: StudentWork, table: dict[int, Exercise], seed: int | None) -> Prepared:
     """A student's gradings, as the submission path prepares them."""
     return prepare_plan(work.plan, table, seed=seed)
 
 
 def _store(
     results: list[StudentResult | None], index: int, student: str, exercises: list[int]
-) -> Callable[[Any], None]:
-    def done(report: Any) -> None:
+) -> Callable[[SubmissionReport], None]:
+    def done(report: SubmissionReport) -> None:
         results[index] = student_result(student, report, exercises)
 
     return done

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from grader.report.records import Report, SubmissionReport, format_points
+from grader.report.records import STATUS_ERROR, Report, SubmissionReport, format_points
 
 
 def to_text(report: Report, *, name: str = "") -> str:
     """The report for people: a table of exercises and checks, then what to fix."""
     lines = []
     head = f"{name}: " if name else ""
-    lines.append(
-        f"{head}{format_points(report.score)} / {format_points(report.max_score)} points  [{report.status}]"
-    )
+    if report.status == STATUS_ERROR:  # the grader's fault: no points to show, not even 0
+        lines.append(f"{head}not graded  [{report.status}]")
+    else:
+        points = f"{format_points(report.score)} / {format_points(report.max_score)} points"
+        lines.append(f"{head}{points}  [{report.status}]")
     if not report.compile.ok:
         lines.append("")
         lines.append("The shader does not compile or link:")
