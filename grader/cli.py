@@ -36,7 +36,11 @@ class _Usage(click.UsageError):
 
 
 def _settings(seed: int | None, model: Path | None, time_limit: float | None) -> Settings:
-    return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error."""
+    try:
+        return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+    except UsageError as exc:
+        raise _Usage(str(exc)) from None
 
 
 GRADER_FAILED = 3
@@ -288,7 +292,11 @@ def serve(host: str, port: int, workers: int | None) -> None:
     from grader.service.app import ServiceSettings
     from grader.service.app import serve as run_service
 
-    run_service(ServiceSettings.from_env(host=host, port=port, workers=workers))
+    try:
+        settings = ServiceSettings.from_env(host=host, port=port, workers=workers)
+    except UsageError as exc:
+        raise _Usage(str(exc)) from None
+    run_service(settings)
 
 
 @main.command()

@@ -6,6 +6,7 @@ raised past the grading call. What is raised is either the caller's fault or the
     GraderError
     ├── UsageError            the caller asked for something that cannot be done
     │   ├── UnknownExercise
+    │   ├── InvalidSetting    a setting or GRADER_* variable of the wrong type or range
     │   ├── InvalidWidget     widget values of the wrong shape, type or range
     │   ├── InvalidSubmission empty, binary, non-UTF-8 or oversized source
     │   └── InvalidClass      a class folder or zip that cannot be graded at all
@@ -29,6 +30,19 @@ class UsageError(GraderError):
 
 class UnknownExercise(UsageError):
     pass
+
+
+class InvalidSetting(UsageError):
+    """A setting (a `Settings` or `ServiceSettings` field, or the GRADER_* variable it is read
+    from) of the wrong type or range: `name` and what the `problem` is, in one line."""
+
+    def __init__(self, name: str, problem: str) -> None:
+        super().__init__(name, problem)
+        self.name = name
+        self.problem = problem
+
+    def __str__(self) -> str:
+        return f"{self.name} {self.problem}"
 
 
 class InvalidWidget(UsageError):

@@ -119,10 +119,10 @@ def run_autograder(
 ) -> dict[str, Any]:
     """Grades `root`/submission into `root`/results/results.json and returns what it wrote. A
     submission with nothing to grade gets results that say why, with no points."""
-    settings = settings or Settings.from_env()
     results = root / "results" / "results.json"
     results.parent.mkdir(parents=True, exist_ok=True)
     try:
+        settings = settings or Settings.from_env()
         handed_in = HandIn.from_path(root / "submission", settings.max_source_bytes)
         with WorkerPool(settings, jobs=1, warm=False) as pool:
             data = to_gradescope(grade_submission(handed_in, pool), visibility=visibility)

@@ -4,13 +4,24 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, ClassVar
+
+from pydantic import Field, InstanceOf
+from pydantic_settings import SettingsConfigDict
 
 from grader.batch import ZipLimits
 from grader.grading.pool import KILL_GRACE_S
-from grader.settings import DATA_ROOT, PACKAGED_DATA, PROJECT_ROOT, Settings
+from grader.settings import (
+    DATA_ROOT,
+    PACKAGED_DATA,
+    PROJECT_ROOT,
+    EnvSettings,
+    Settings,
+    at_least,
+    between,
+    only_set,
+)
 
 
 def _default_data_dir() -> Path:
@@ -18,26 +29,44 @@ def _default_data_dir() -> Path:
     return Path.cwd() / "data" if DATA_ROOT == PACKAGED_DATA else PROJECT_ROOT / "data"
 
 
-@dataclass(frozen=True, kw_only=True)
-class ServiceSettings:
-    """How the service runs. Every field has a default; `from_env` reads GRADER_* variables."""
+class ServiceSettings(EnvSettings):
+    """How the service runs. Every field has a default; `from_env` reads GRADER_* variables (an
+    empty one counts as unset)."""
 
-    grading: Settings = field(default_factory=Settings)
+    model_config = SettingsConfigDict(env_ignore_empty=True)
+    ENVIRONMENT: ClassVar[tuple[str, ...]] = (
+        "token",
+        "data_dir",
+        "db_url",
+        "replica",
+        "workers",
+        "queue_size",
+        "max_tasks",
+        "kill_grace_s",
+    )
+
+    grading: Settings = Field(default_factory=Settings)
+    """How each submission is graded (read by `Settings.from_env`)."""
     host: str = "127.0.0.1"
-    port: int = 8000
+    """Address to listen on."""
+    port: Annotated[int, between(1, 65535)] = 8000
+    """Port to listen on."""
     token: str | None = None
     """Bearer token teachers send to POST /batch and GET /batch/{id}; batch jobs are off without."""
-    data_dir: Path = field(default_factory=_default_data_dir)
+    data_dir: Path = Field(default_factory=_default_data_dir)
+    """Where the job store's SQLite file is kept."""
     db_url: str | None = None
     """SQLAlchemy URL of the job store; by default a SQLite file in data_dir."""
-    workers: int | None = None
-    """Grading worker processes; one per core when None."""
-    queue_size: int = 32
+    workers: Annotated[int | None, at_least(0, " (0: one per core)")] = None
+    """Grading worker processes; one per core when None (or 0)."""
+    queue_size: Annotated[int, at_least(1)] = 32
     """Students' gradings waiting or running at once; past it the service answers 503."""
-    max_tasks: int = 1000
+    max_tasks: Annotated[int, at_least(1)] = 1000
     """Jobs a worker runs before it is replaced by a fresh one."""
-    kill_grace_s: float = KILL_GRACE_S
-    zip_limits: ZipLimits = field(default_factory=ZipLimits)
+    kill_grace_s: Annotated[float, at_least(0), Field(validation_alias="GRADER_KILL_GRACE")] = KILL_GRACE_S
+    """Seconds a worker past its time limit gets to stop before it is killed."""
+    zip_limits: InstanceOf[ZipLimits] = Field(default_factory=ZipLimits)
+    """What a class zip sent to POST /batch may hold."""
     replica: str | None = None
     """This replica's name in the batch jobs' claims (by default the host's name); replicas
     that share a database on one host need different names."""
@@ -56,24 +85,9 @@ class ServiceSettings:
     def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> ServiceSettings:
         """Settings from GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_REPLICA, GRADER_WORKERS,
         GRADER_QUEUE_SIZE, GRADER_MAX_TASKS, GRADER_KILL_GRACE and the grading settings'
-        variables; explicit overrides (not None) win."""
-        env = os.environ if environ is None else environ
-        values: dict[str, Any] = {"grading": Settings.from_env()}
-        if env.get("GRADER_TOKEN"):
-            values["token"] = env["GRADER_TOKEN"]
-        if env.get("GRADER_DATA_DIR"):
-            values["data_dir"] = Path(env["GRADER_DATA_DIR"])
-        if env.get("GRADER_DB_URL"):
-            values["db_url"] = env["GRADER_DB_URL"]
-        if env.get("GRADER_REPLICA"):
-            values["replica"] = env["GRADER_REPLICA"]
-        for name, key, kind in (
-            ("workers", "GRADER_WORKERS", int),
-            ("queue_size", "GRADER_QUEUE_SIZE", int),
-            ("max_tasks", "GRADER_MAX_TASKS", int),
-            ("kill_grace_s", "GRADER_KILL_GRACE", float),
-        ):
-            if env.get(key):
-                values[name] = kind(env[key])
-        values.update({k: v for k, v in overrides.items() if v is not None})
-        return cls(**values)
+        variables in `environ` (by default os.environ); explicit overrides (not None) win. A bad
+        value is an InvalidSetting naming the variable."""
+        given = only_set(overrides)
+        if "grading" not in given:
+            given["grading"] = Settings.from_env(environ)
+        return cls._from(environ, given)

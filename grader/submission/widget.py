@@ -10,11 +10,11 @@
 from __future__ import annotations
 
 import json
-import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, StringConstraints, ValidationError
 
 from grader.engine.model import Material
 from grader.engine.scene import Vec3
@@ -22,9 +22,6 @@ from grader.errors import InvalidWidget
 
 WIDGET_FILE = "widget.json"
 """Where a submission keeps its widget values."""
-_KEYS = {"floor_wall_material", "key_moves", "uniform_names", "light_position_space"}
-_ROLES = ("light_position", "light_color", "ambient_light")
-_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
 
 
 @dataclass(frozen=True)
@@ -53,63 +50,116 @@ class Widget:
         return out
 
 
-def _number(value: Any, where: str, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InvalidWidget(f"{where} must be a number, got {json.dumps(value)}")
-    if not low <= value <= high:
-        raise InvalidWidget(f"{where} must be between {low:g} and {high:g}, got {value:g}")
-    return float(value)
+def _number(low: float, high: float) -> Any:
+    """A JSON number (not true, "1", NaN or Infinity) from `low` to `high`; the range is checked
+    first, so that a 400-digit integer is compared rather than overflowed."""
+
+    def check(value: Any) -> Any:
+        if type(value) in (int, float) and value == value and not low <= value <= high:  # (NaN != NaN)
+            raise ValueError(f"must be between {low:g} and {high:g}")
+        return value
+
+    return Annotated[float, Strict(), Field(allow_inf_nan=False), BeforeValidator(check)]
 
 
-def _vector(value: Any, where: str, low: float, high: float) -> Vec3:
-    if not isinstance(value, list) or len(value) != 3:
-        raise InvalidWidget(f"{where} must be a list of 3 numbers, got {json.dumps(value)}")
-    x, y, z = (_number(v, f"{where}[{i}]", low, high) for i, v in enumerate(value))
-    return (x, y, z)
-
-
-def _table(value: Any, where: str, allowed: set[str]) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise InvalidWidget(f"{where} must be an object, got {json.dumps(value)}")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        raise InvalidWidget(f"unknown key {unknown[0]!r} in {where}; allowed: {', '.join(sorted(allowed))}")
+def _three(value: Any) -> Any:  # before the numbers are checked, as [1, 2]'s fault is its length
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ValueError("must be a list of 3 numbers")
     return value
+
+
+Colour = Annotated[tuple[_number(0, 1), _number(0, 1), _number(0, 1)], BeforeValidator(_three)]
+Move = Annotated[tuple[_number(-10, 10), _number(-10, 10), _number(-10, 10)], BeforeValidator(_three)]
+Identifier = Annotated[str, StringConstraints(strict=True, pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")]
+
+
+class _Values(BaseModel):  # a key left out is None; an explicit null is checked (and refused)
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MaterialValues(_Values):
+    amb: Colour
+    diff: Colour
+    spec: Colour
+    shin: _number(0, 10000)
+
+
+class KeyMoves(_Values):
+    K: Move = None
+    L: Move = None
+
+
+class UniformNames(_Values):
+    light_position: Identifier = None
+    light_color: Identifier = None
+    ambient_light: Identifier = None
+
+
+class WidgetValues(_Values):
+    floor_wall_material: MaterialValues = None
+    key_moves: KeyMoves = None
+    uniform_names: UniformNames = None
+    light_position_space: Literal["SCA", "SCO"] | None = None
+
+
+_MUST_BE = {
+    **dict.fromkeys(("float_type", "finite_number"), "must be a number"),
+    **dict.fromkeys(("string_type", "string_pattern_mismatch"), "must be a GLSL identifier"),
+    "model_type": "must be an object",
+}
+_RANK = {"extra_forbidden": 0, "missing": 1}
+
+
+def _shown(value: Any) -> str:
+    """`value` as JSON, cut short (a hostile one can be huge, or nested 5,000 deep)."""
+    try:
+        text = json.dumps(value)
+    except (RecursionError, ValueError, TypeError):
+        return "a value too deep or too long to show"
+    return text if len(text) <= 40 else text[:36] + "..."
+
+
+def _where(loc: Any) -> str:
+    text = "".join(f"[{part}]" if isinstance(part, int) else f".{part}" for part in loc).lstrip(".")
+    return text or "the widget values"
+
+
+def _invalid(exc: ValidationError) -> InvalidWidget:
+    """The first error in one line: unknown keys, then missing ones, then the others; outer first."""
+    errors = exc.errors(include_url=False)
+    first = min(errors, key=lambda e: (_RANK.get(e["type"], 2), len(e["loc"])))
+    kind, loc, parent = first["type"], first["loc"], first["loc"][:-1]
+    if kind == "extra_forbidden":
+        model: Any = WidgetValues
+        for part in parent:
+            model = model.model_fields[part].annotation
+        allowed = ", ".join(sorted(model.model_fields))
+        return InvalidWidget(f"unknown key {loc[-1]!r} in {_where(parent)}; allowed: {allowed}")
+    if kind == "missing":
+        missing = [str(e["loc"][-1]) for e in errors if e["type"] == "missing" and e["loc"][:-1] == parent]
+        return InvalidWidget(f"{_where(parent)} is missing {', '.join(missing)}")
+    # Else our checks' words, or pydantic's ("Input should be 'SCA' or 'SCO'") with JSON's quotes.
+    what = _MUST_BE.get(kind) or str(first.get("ctx", {}).get("error") or first["msg"])
+    what = what.replace("Input should be", "must be").replace("'", '"')
+    return InvalidWidget(f"{_where(loc)} {what}, got {_shown(first['input'])}")
 
 
 def parse_widget(data: Any) -> Widget:
     """Validates widget values (already decoded from JSON); raises InvalidWidget saying why."""
     if data is None:
         return Widget()
-    top = _table(data, "the widget values", _KEYS)
-    material = None
-    if "floor_wall_material" in top:
-        raw = _table(top["floor_wall_material"], "floor_wall_material", {"amb", "diff", "spec", "shin"})
-        missing = [k for k in ("amb", "diff", "spec", "shin") if k not in raw]
-        if missing:
-            raise InvalidWidget(f"floor_wall_material is missing {', '.join(missing)}")
-        material = Material(
-            name="student floor/wall",
-            amb=_vector(raw["amb"], "floor_wall_material.amb", 0.0, 1.0),
-            diff=_vector(raw["diff"], "floor_wall_material.diff", 0.0, 1.0),
-            spec=_vector(raw["spec"], "floor_wall_material.spec", 0.0, 1.0),
-            shin=_number(raw["shin"], "floor_wall_material.shin", 0.0, 10000.0),
-        )
-    moves = None
-    if "key_moves" in top:
-        raw = _table(top["key_moves"], "key_moves", {"K", "L"})
-        moves = {k: _vector(v, f"key_moves.{k}", -10.0, 10.0) for k, v in raw.items()}
-    names: dict[str, str] = {}
-    if "uniform_names" in top:
-        raw = _table(top["uniform_names"], "uniform_names", set(_ROLES))
-        for role, name in raw.items():
-            if not isinstance(name, str) or not _IDENTIFIER.match(name):
-                raise InvalidWidget(f"uniform_names.{role} must be a GLSL identifier, got {json.dumps(name)}")
-            names[role] = name
-    space = top.get("light_position_space")
-    if space is not None and space not in ("SCA", "SCO"):
-        raise InvalidWidget(f'light_position_space must be "SCA" or "SCO", got {json.dumps(space)}')
-    return Widget(material, moves, names, space)
+    try:
+        values = WidgetValues.model_validate(data)
+    except ValidationError as exc:
+        raise _invalid(exc) from None
+    m, moves, names = values.floor_wall_material, values.key_moves, values.uniform_names
+    material = None if m is None else Material("student floor/wall", m.amb, m.diff, m.spec, m.shin)
+    return Widget(  # the keys in the order given, which the reports' JSON keeps
+        material,
+        None if moves is None else {key: getattr(moves, key) for key in data["key_moves"]},
+        {} if names is None else {role: getattr(names, role) for role in data["uniform_names"]},
+        values.light_position_space,
+    )
 
 
 def load_widget_text(text: str) -> Widget:
@@ -119,6 +169,10 @@ def load_widget_text(text: str) -> Widget:
         raise InvalidWidget(
             f"the widget values are not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
         ) from None
+    except RecursionError:
+        raise InvalidWidget("the widget values are nested too deeply") from None
+    except ValueError:  # an integer of thousands of digits
+        raise InvalidWidget("the widget values hold a number with too many digits") from None
     return parse_widget(data)
 
 
