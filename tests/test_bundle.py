@@ -83,6 +83,7 @@ def test_run_autograder_grades_the_submission_with_the_bundled_grader(tmp_path, 
         ["bash", str(root / "run_autograder")], capture_output=True, text=True, timeout=120, env=env
     )
     assert result.returncode == 0, result.stderr
+    assert result.stderr == ""  # nothing stray (a runpy warning once showed twice) in Gradescope's log
     data = json.loads((root / "results" / "results.json").read_text())
     assert set(data) >= {"score", "execution_time", "output", "tests"}
     names = [t["name"] for t in data["tests"]]
