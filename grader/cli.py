@@ -284,11 +284,14 @@ def batch(
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to listen on.")
 @click.option("--port", default=8000, show_default=True, type=int, help="Port to listen on.")
 @click.option(
-    "--workers", type=click.IntRange(min=1), help="Grading workers (default: GRADER_WORKERS or one per core)."
+    "--workers",
+    type=click.IntRange(min=1),
+    help="Grading workers (default: GRADER_WORKERS or one per CPU this process may use).",
 )
 def serve(host: str, port: int, workers: int | None) -> None:
-    """Run the HTTP service: the upload page at /, the JSON API (docs at /docs), batch jobs.
-    Configured by GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_WORKERS, GRADER_QUEUE_SIZE."""
+    """Run the HTTP service: the upload page at /, the JSON API (/openapi.json), batch jobs.
+    Configured by GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_WORKERS, GRADER_QUEUE_SIZE,
+    GRADER_CLIENT_QUEUE_SIZE and the others in docs/service.md."""
     from grader.service.app import ServiceSettings
     from grader.service.app import serve as run_service
 

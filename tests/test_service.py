@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import hashlib
 import io
 import json
 import multiprocessing
@@ -94,9 +95,26 @@ def test_health_exercises_and_docs(fake):
     listing = client.get("/exercises").json()
     assert [e["exercise"] for e in listing] == [1, 2, 3, 4, 5, 6]
     assert all(sum(c["points"] for c in e["checks"]) == 10 for e in listing)
-    assert client.get("/docs").status_code == 200
+    assert client.get("/docs").status_code == client.get("/redoc").status_code == 404  # GRADER_API_DOCS=1
     paths = client.get("/openapi.json").json()["paths"]
     assert {"/grade", "/exercises", "/health", "/batch", "/batch/{job_id}"} <= set(paths)
+
+
+def test_docs_are_served_only_with_api_docs_and_then_under_their_own_policy(tmp_path):
+    settings = ServiceSettings(data_dir=tmp_path, workers=1, api_docs=True)
+    with TestClient(create_app(settings, pool=FakePool(Settings()))) as client:
+        docs, redoc = client.get("/docs"), client.get("/redoc")
+        missing = client.get("/nothing-here")
+    assert docs.status_code == redoc.status_code == 200 and "swagger-ui" in docs.text
+    assert "/docs" in missing.json()["detail"]
+    for page in (docs, redoc):
+        policy = page.headers["Content-Security-Policy"]
+        script_src = policy.split(";")[1]
+        assert "'self' https://cdn.jsdelivr.net" in script_src and "unsafe-inline" not in script_src
+        assert "frame-ancestors 'none'" in policy and page.headers["X-Content-Type-Options"] == "nosniff"
+    inline = docs.text.split("<script>")[1].split("</script>")[0]
+    digest = base64.b64encode(hashlib.sha256(inline.encode()).digest()).decode()
+    assert f"'sha256-{digest}'" in docs.headers["Content-Security-Policy"]
 
 
 def test_grade_forwards_the_fields_and_answers_the_report_with_images(fake):
@@ -151,6 +169,27 @@ def test_grade_forwards_the_fields_and_answers_the_report_with_images(fake):
         ({"data": {"shader": "void main() {}"}}, 415, "not application/x-www-form-urlencoded"),
         ({"content": b"void main() {}"}, 415, "form upload"),
         ({"files": upload(data=b"x" * (3 * 1024 * 1024))}, 413, "the upload is too large"),
+        # Found by tests/test_fuzz.py: a 500 (int() of 5,000 digits), then words that were not ours.
+        ({"files": upload(), "data": {"seed": "9" * 5000}}, 400, "seed must be a whole number from 0"),
+        ({"files": upload(), "data": {"images": "maybe"}}, 422, "images must be true or false, got 'maybe'"),
+        (
+            {"data": {"shader": "void main() {}"}, "files": {"other": ("x", b"y")}},
+            422,
+            "shader must be a file (a form part with a file name), not a text field",
+        ),
+        (
+            {
+                "content": b'--XyZ\r\nContent-Disposition: form-data; name="shader"; filename="a"\r\n\r\nx',
+                "headers": {"Content-Type": "multipart/form-data; boundary=XyZ"},
+            },
+            400,
+            "the form upload is cut short",
+        ),
+        (
+            {"content": b"--XyZ\r\n", "headers": {"Content-Type": "multipart/form-data"}},
+            400,
+            "the form upload's Content-Type names no boundary",
+        ),
     ],
 )
 def test_bad_input_gets_a_4xx_that_says_why(fake, request_args, status, words):
@@ -164,8 +203,12 @@ def test_bad_input_gets_a_4xx_that_says_why(fake, request_args, status, words):
 def test_unknown_pages_and_methods_are_4xx(fake):
     client, _ = fake
     missing = client.get("/nothing-here")
-    assert missing.status_code == 404 and "/docs" in missing.json()["detail"]
-    assert client.get("/grade").status_code == 405
+    assert missing.status_code == 404 and "/openapi.json" in missing.json()["detail"]
+    wrong_method = client.get("/grade")
+    assert wrong_method.status_code == 405
+    assert wrong_method.json()["detail"] == "GET is not allowed on /grade; it takes POST"
+    unknown_job = client.get("/batch/a%0Ab", headers=AUTH).json()["detail"]
+    assert unknown_job == "there is no batch job a\\nb"  # a client's line break is not echoed as one
 
 
 def test_upload_page_has_the_fields(fake):

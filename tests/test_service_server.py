@@ -260,3 +260,212 @@ def test_batch_jobs_survive_the_service_being_killed(tmp_path):
     assert rows["cid"]["status"] == "compile_error" and rows["dan"]["status"] == "invalid"
     assert rows["zed"]["status"] == "timeout" and rows["zed"]["scores"]["1"] == 0
     assert csv.text.splitlines()[1] == "bob,10,10,,,,,20,graded,"
+
+
+# ---- the page under its Content-Security-Policy, with JavaScript on and off --------------------
+
+
+def chromium_with(tmp_path: Path, name: str, *, javascript: bool) -> Any:
+    """A headless Chromium that keeps the browser console's messages (CSP violations among them)."""
+    chromium, driver_path = browser_paths()
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for flag in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / name}",
+    ):
+        options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    if not javascript:
+        options.add_experimental_option("prefs", {"profile.managed_default_content_settings.javascript": 2})
+    browser = webdriver.Chrome(service=Service(executable_path=driver_path), options=options)
+    browser.set_page_load_timeout(60)
+    return browser
+
+
+def csp_violations(browser: Any) -> list[str]:
+    return [e["message"] for e in browser.get_log("browser") if "Content Security Policy" in e["message"]]
+
+
+def upload_ex2(browser: Any, shader: Path) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    browser.find_element(By.CSS_SELECTOR, "input[name=exercise][value='2']").click()
+    browser.find_element(By.NAME, "shader").send_keys(str(shader))
+    browser.find_element(By.ID, "submit").click()
+    WebDriverWait(browser, 60).until(expected_conditions.presence_of_element_located((By.ID, "total-score")))
+
+
+def test_the_pages_work_under_their_policy_with_javascript_and_break_none_of_it(server, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    shader = tmp_path / "ex2.vert"
+    shader.write_bytes((ROOT / "examples" / "broken" / "ex2.vert").read_bytes())
+    browser = chromium_with(tmp_path, "js-on", javascript=True)
+    try:
+        browser.get(server.url + "/")
+        assert csp_violations(browser) == []
+        # The stylesheet (a static file under style-src 'self') is applied: body { max-width: 60rem }.
+        width = browser.execute_script("return getComputedStyle(document.body).maxWidth")
+        # The page's script (a static file under script-src 'self') runs: a submit disables the button.
+        browser.execute_script(
+            "document.getElementById('grade-form').addEventListener('submit', e => e.preventDefault())"
+        )
+        browser.find_element(By.ID, "submit").click()
+        disabled = browser.find_element(By.ID, "submit").get_attribute("disabled")
+        waiting = browser.find_element(By.ID, "waiting").is_displayed()
+        # The policy is enforced: an inline script the page did not carry is refused, and said so.
+        ran = browser.execute_script(
+            "const s = document.createElement('script'); s.textContent = 'window.injected = 1';"
+            "document.body.appendChild(s); return window.injected === 1"
+        )
+        refused = csp_violations(browser)
+        browser.get(server.url + "/")
+        upload_ex2(browser, shader)
+        total = float(browser.find_element(By.ID, "total-score").text)
+        picture = browser.find_element(By.ID, "ex2-student")
+        shown = browser.execute_script(
+            "return [arguments[0].naturalWidth, arguments[0].clientWidth]", picture
+        )
+        after = csp_violations(browser)
+    finally:
+        browser.quit()
+    assert width == "960px" and disabled == "true" and waiting
+    assert not ran and len(refused) == 1 and "script-src 'self'" in refused[0]
+    assert 0 < total < 10 and shown == [256, 256]
+    assert after == []
+
+
+def test_the_upload_page_works_with_javascript_off(server, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    shader = tmp_path / "ex2.vert"
+    shader.write_bytes((ROOT / "examples" / "broken" / "ex2.vert").read_bytes())
+    browser = chromium_with(tmp_path, "js-off", javascript=False)
+    try:
+        browser.get("data:text/html,<title>off</title><script>document.title = 'on'</script>")
+        assert browser.title == "off"  # JavaScript is off in this browser
+        browser.get(server.url + "/")
+        upload_ex2(browser, shader)
+        total = float(browser.find_element(By.ID, "total-score").text)
+        ex2 = float(browser.find_element(By.ID, "ex2-score").text)
+        loaded = browser.find_element(By.ID, "ex2-difference").get_attribute("src")
+        violations = csp_violations(browser)
+    finally:
+        browser.quit()
+    assert 0 < total == ex2 < 10 and loaded.startswith("data:image/png;base64,")
+    assert violations == []
+
+
+# ---- slow clients: the head's and the body's deadlines -----------------------------------------
+
+
+@pytest.fixture(scope="module")
+def strict(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """A service with deadlines of 2 s for a request's head and body, and /docs on."""
+    running = start_server(
+        tmp_path_factory.mktemp("strict"),
+        workers=1,
+        GRADER_BODY_TIMEOUT="2",
+        GRADER_HEADER_TIMEOUT="2",
+        GRADER_API_DOCS="1",
+    )
+    yield running
+    running.stop()
+
+
+def test_docs_when_on_run_their_hashed_inline_script_under_their_policy(strict, tmp_path):
+    browser = chromium_with(tmp_path, "docs", javascript=True)
+    try:
+        browser.get(strict.url + "/docs")
+        messages = [e["message"] for e in browser.get_log("browser")]
+        # Offline (CI) the CDN's bundle fails to load and the inline script, allowed by its hash,
+        # runs into its absence; online it builds the page.
+        ran = any("SwaggerUIBundle is not defined" in m for m in messages) or browser.execute_script(
+            "return typeof ui !== 'undefined'"
+        )
+    finally:
+        browser.quit()
+    assert ran and not [m for m in messages if "Content Security Policy" in m], messages
+
+
+def raw_connection(server: Server) -> socket.socket:
+    host, port = server.url.removeprefix("http://").split(":")
+    return socket.create_connection((host, int(port)), timeout=15)
+
+
+def read_until_closed(connection: socket.socket) -> bytes:
+    answer = b""
+    while chunk := connection.recv(65536):
+        answer += chunk
+    return answer
+
+
+def grade_request(body_length: int) -> bytes:
+    return (
+        "POST /grade HTTP/1.1\r\nHost: grader\r\n"
+        "Content-Type: multipart/form-data; boundary=XyZ\r\n"
+        f"Content-Length: {body_length}\r\n\r\n"
+    ).encode()
+
+
+def multipart_shader(data: bytes) -> bytes:
+    return (
+        b'--XyZ\r\nContent-Disposition: form-data; name="exercise"\r\n\r\n1\r\n'
+        b'--XyZ\r\nContent-Disposition: form-data; name="shader"; filename="ex1.vert"\r\n'
+        b"Content-Type: application/octet-stream\r\n\r\n" + data + b"\r\n--XyZ--\r\n"
+    )
+
+
+def test_a_body_sent_half_and_stalled_is_answered_408_at_the_deadline(strict):
+    body = multipart_shader((REFERENCES / "ex1.vert").read_bytes())
+    with raw_connection(strict) as connection:
+        connection.sendall(grade_request(len(body)) + body[: len(body) // 2])
+        started = time.monotonic()
+        answer = read_until_closed(connection)  # the server closes the connection after its answer
+        waited = time.monotonic() - started
+    head, _, text = answer.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 408 "), answer
+    assert b"connection: close" in head.lower() and b"x-content-type-options: nosniff" in head.lower()
+    assert b"did not arrive within 2 s" in text
+    assert 1.5 < waited < 6
+
+
+def test_a_slow_body_within_the_deadline_is_graded(strict):
+    body = multipart_shader((REFERENCES / "ex1.vert").read_bytes())
+    with raw_connection(strict) as connection:
+        connection.sendall(grade_request(len(body)) + body[:100])
+        time.sleep(0.5)
+        connection.sendall(body[100:])
+        connection.settimeout(60)
+        answer = b""
+        while b'"score"' not in answer and (chunk := connection.recv(65536)):
+            answer += chunk
+    assert answer.startswith(b"HTTP/1.1 200 "), answer[:300]
+
+
+def test_a_request_head_sent_half_and_stalled_is_closed_at_the_deadline(strict):
+    with raw_connection(strict) as connection:
+        connection.sendall(b"GET /health HTTP/1.1\r\nHost: grader\r\n")
+        started = time.monotonic()
+        answer = read_until_closed(connection)
+        waited = time.monotonic() - started
+    assert answer.startswith(b"HTTP/1.1 408 "), answer
+    assert 1.5 < waited < 6
+    with raw_connection(strict) as idle:  # a connection that sends nothing is closed too
+        started = time.monotonic()
+        assert read_until_closed(idle) == b""
+        assert 1.5 < time.monotonic() - started < 6
+    assert httpx.get(f"{strict.url}/health", timeout=5).status_code == 200

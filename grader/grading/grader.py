@@ -20,7 +20,13 @@ from grader.engine.scene import HostState, Scene
 from grader.errors import GradingTimeout
 from grader.grading.capture import Captures, StudentRun
 from grader.grading.checks import run_checks
-from grader.grading.compile import explain_build_error, interface_findings, set_uniforms
+from grader.grading.compile import (
+    bounded_compile,
+    check_expansion,
+    explain_build_error,
+    interface_findings,
+    set_uniforms,
+)
 from grader.grading.diagnosis import diagnose, non_finite_findings
 from grader.grading.exercises import Exercise, load_exercises, select
 from grader.grading.job import grading_key
@@ -144,7 +150,9 @@ class Grader:
     ) -> Report:
         driver = self.gl.info
         try:
-            program = self.gl.compile(source.text)
+            check_expansion(source.text)  # a compile bomb: a compile error, never given to the driver
+            with bounded_compile():  # in a worker, a compile past its bounds ends the worker
+                program = self.gl.compile(source.text)
         except ShaderBuildError as error:
             return Report.failed(
                 [

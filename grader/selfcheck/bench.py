@@ -13,7 +13,6 @@ from __future__ import annotations
 import cProfile
 import io
 import json
-import os
 import pstats
 import random
 import statistics
@@ -25,6 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from grader.cpus import process_cpus
 from grader.engine.host import find_light_uniforms, make_draw
 from grader.engine.scene import DRAWN
 from grader.grading.grader import Grader
@@ -241,9 +241,9 @@ def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], 
         profiler.disable()
         out = io.StringIO()
         pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(12)
-    for jobs in sorted({1, os.cpu_count() or 1}):
+    for jobs in sorted({1, process_cpus()}):
         results[f"batch_jobs{jobs}_s_per_shader"] = batch_seconds(cases, jobs, passes)
-    jobs = os.cpu_count() or 1
+    jobs = process_cpus()
     results[f"batch_own_widgets_jobs{jobs}_s_per_shader"] = batch_seconds(
         cases, jobs, passes, own_widgets=True
     )

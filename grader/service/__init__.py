@@ -3,7 +3,8 @@
 Its modules: `settings` (ServiceSettings), `state` (Service: the pool, the job store and runner,
 the queue count, the templates), `errors` (the request errors and the one mapping of errors to
 HTTP), `forms` (form fields read into the library's values), `grading` (the service's calls into
-the grading library), `limits` (the request body cap), the routers `grading_routes` (/health,
+the grading library), `limits` (the request body cap and deadline), `headers` (the security
+headers, and the API docs pages when they are on), the routers `grading_routes` (/health,
 /exercises, POST /grade), `pages` (the upload page, /) and `batch_routes` (the teachers' /batch
 jobs), and `app` (create_app, serve).
 """

@@ -8,7 +8,10 @@ page with the sentence on it.
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING
+import reprlib
+import unicodedata
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -113,19 +116,52 @@ async def _usage(request: Request, exc: Exception) -> Response:
 
 async def _validation(request: Request, exc: Exception) -> Response:
     assert isinstance(exc, RequestValidationError)
-    words = []
-    for error in exc.errors():
-        where = ".".join(str(p) for p in error.get("loc", ()) if p not in ("body", "query", "path"))
-        words.append(f"{where}: {error.get('msg', 'invalid')}" if where else str(error.get("msg")))
+    words = [_field_problem(error) for error in exc.errors()]
     return _error_response(request, 422, "; ".join(words) or "the request is not valid", {})
+
+
+def _field_problem(error: Mapping[str, Any]) -> str:
+    """One of FastAPI's validation errors in words: the field and what it must be."""
+    where = ".".join(str(p) for p in error.get("loc", ()) if p not in ("body", "query", "path", "header"))
+    message = str(error.get("msg", "is not valid"))
+    kind = error.get("type", "")
+    if "Expected UploadFile" in message:
+        what = "must be a file (a form part with a file name), not a text field"
+    elif kind in ("bool_parsing", "bool_type"):
+        what = f"must be true or false, got {reprlib.repr(error.get('input'))}"
+    elif kind == "string_type":
+        what = "must be a text field, not a file"
+    elif kind == "missing":
+        what = "is missing"
+    else:
+        what = message.removeprefix("Value error, ").replace("Input should be", "must be")
+    return f"{where} {what}" if where else what
+
+
+# Starlette's and FastAPI's words for a body that is no form, in the service's words.
+_FORM_PROBLEMS = {
+    "Invalid multipart data.": "the form upload is not valid multipart/form-data",
+    "Missing boundary in multipart.": "the form upload's Content-Type names no boundary",
+    "There was an error parsing the body": "the request's body could not be read as a form",
+}
 
 
 async def _http(request: Request, exc: Exception) -> Response:
     assert isinstance(exc, StarletteHTTPException)
     message = exc.detail if isinstance(exc.detail, str) else json.dumps(exc.detail)
+    headers = dict(exc.headers or {})
     if exc.status_code == 404 and message == "Not Found":
-        message = f"there is no page {request.url.path}; the upload page is /, the API is at /docs"
-    return _error_response(request, exc.status_code, message, dict(exc.headers or {}))
+        docs = "/docs" if request.app.state.service.settings.api_docs else "/openapi.json"
+        message = f"there is no page {request.url.path}; the upload page is /, the API is described at {docs}"
+    elif exc.status_code == 405 and message == "Method Not Allowed":
+        allowed = headers.get("Allow") or headers.get("allow") or "other methods"
+        message = f"{request.method} is not allowed on {request.url.path}; it takes {allowed}"
+    elif message in _FORM_PROBLEMS:
+        message = (
+            f"{_FORM_PROBLEMS[message]}; let the client build the form (curl -F shader=@ex2.vert URL/grade, "
+            "or the upload page) rather than writing it by hand"
+        )
+    return _error_response(request, exc.status_code, message, headers)
 
 
 def install_error_handlers(app: FastAPI) -> None:
@@ -134,12 +170,32 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(UsageError, _usage)
     app.add_exception_handler(RequestValidationError, _validation)
     app.add_exception_handler(StarletteHTTPException, _http)
+    app.add_exception_handler(Exception, _unexpected)
+
+
+async def _unexpected(request: Request, exc: Exception) -> Response:
+    # A bug: answered with a sentence rather than a bare 500 (Starlette still raises it, so the
+    # server logs its traceback and the tests fail on it).
+    return JSONResponse(
+        {"detail": "the grader failed on this request (a bug on our side, logged); try again later"},
+        status_code=500,
+    )
 
 
 def _error_response(request: Request, status: int, message: str, headers: dict[str, str]) -> Response:
-    """The error as `{"detail": message}`, or as the upload page showing it."""
+    """The error as `{"detail": message}`, or as the upload page showing it; on one line."""
+    message = _one_line(message)
     if _wants_html(request):
         service: Service = request.app.state.service
         page = service.render("form.html", error=message, exercises=service.listing)
         return HTMLResponse(page, status_code=status, headers=headers)
     return JSONResponse({"detail": message}, status_code=status, headers=headers)
+
+
+def _one_line(message: str) -> str:
+    """The message with control characters and line breaks (from a client's input it quotes)
+    written as escapes, so that it stays one line wherever it is shown or logged."""
+    return "".join(
+        c.encode("unicode_escape").decode("ascii") if unicodedata.category(c) in ("Cc", "Zl", "Zp") else c
+        for c in message
+    )

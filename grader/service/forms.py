@@ -5,6 +5,7 @@ raises an error that names the field and says what it must be."""
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 from fastapi import Request
@@ -30,7 +31,7 @@ def exercise_numbers(values: list[str] | None, known: list[int]) -> tuple[int, .
             continue
         if not (text.isascii() and text.isdigit()) or len(text) > 3:  # "²" is a digit to isdigit
             listed = ", ".join(str(n) for n in known)
-            raise UnknownExercise(f"unknown exercise {text!r}; the exercises are {listed}")
+            raise UnknownExercise(f"unknown exercise {reprlib.repr(text)}; the exercises are {listed}")
         numbers.append(int(text))
     return tuple(numbers)
 
@@ -40,9 +41,13 @@ def seed_of(value: str | None) -> int | None:
     if value is None or not value.strip():
         return None
     text = value.strip()
-    if not (text.isascii() and text.isdigit()) or int(text) >= MAX_SEED:
-        raise RequestError(f"the seed must be a whole number from 0 to {MAX_SEED - 1}, got {value!r}")
-    return int(text)
+    digits = text.lstrip("0") or "0"
+    # Checked by length before int(): Python refuses to convert text of over 4,300 digits.
+    if not (text.isascii() and text.isdigit()) or len(digits) > len(str(MAX_SEED)) or int(digits) >= MAX_SEED:
+        raise RequestError(
+            f"the seed must be a whole number from 0 to {MAX_SEED - 1}, got {reprlib.repr(value)}"
+        )
+    return int(digits)
 
 
 def widget_of(text: str | None) -> dict[str, Any]:
@@ -100,7 +105,7 @@ def page_exercises(form: FormData, known: list[int]) -> tuple[int, ...]:
 def _colour(value: str, what: str) -> list[float]:
     text = value.strip().lstrip("#")
     if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
-        raise InvalidWidget(f"the {what} must be a colour like #0000cc, got {value!r}")
+        raise InvalidWidget(f"the {what} must be a colour like #0000cc, got {reprlib.repr(value)}")
     return [int(text[i : i + 2], 16) / 255 for i in (0, 2, 4)]
 
 
@@ -108,9 +113,9 @@ def _number(value: str, what: str) -> float:
     try:
         number = float(value)
     except ValueError:
-        raise InvalidWidget(f"the {what} must be a number, got {value!r}") from None
+        raise InvalidWidget(f"the {what} must be a number, got {reprlib.repr(value)}") from None
     if not math.isfinite(number):
-        raise InvalidWidget(f"the {what} must be a number, got {value!r}")
+        raise InvalidWidget(f"the {what} must be a number, got {reprlib.repr(value)}")
     return number
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from grader.batch import StudentWork, read_class_zip
 from grader.report.images import to_png
 from grader.report.records import SubmissionReport
-from grader.service.state import Service
+from grader.service.state import Client, Service
 from grader.submission.files import HandIn
 from grader.submission.widget import parse_widget
 from grader.submit import prepare
@@ -27,9 +27,12 @@ async def grade_upload(
     widget: dict[str, Any],
     seed: int | None,
     images: bool,
+    client: Client | None = None,
 ) -> SubmissionReport:
     """The report of an uploaded shader, graded in the pool; raises UnknownExercise or
-    InvalidSubmission before queueing anything, and ServiceBusy when the queue is full."""
+    InvalidSubmission before queueing anything, ServiceBusy when the queue is full,
+    TooManyRequests past `client`'s share of it, and ClientGone when it left before a worker
+    took its shader."""
     prepared = prepare(
         HandIn.shader(data, name),
         service.grading,
@@ -38,7 +41,7 @@ async def grade_upload(
         seed=seed,
         images=images,
     )
-    reports = [None if job is None else await service.grade(job) for job in prepared.jobs]
+    reports = [None if job is None else await service.grade(job, client) for job in prepared.jobs]
     return prepared.finish(reports)
 
 

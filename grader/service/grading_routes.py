@@ -9,12 +9,13 @@ from __future__ import annotations
 import asyncio
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, File, Form, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
+from fastapi.responses import JSONResponse
 
 from grader.service.errors import MissingField
 from grader.service.forms import check_multipart, exercise_numbers, read_upload, seed_of, widget_of
 from grader.service.grading import grade_upload, image_urls
-from grader.service.state import Service, get_service
+from grader.service.state import Client, Service, get_service
 
 router = APIRouter()
 
@@ -26,16 +27,27 @@ _GRADE_DESCRIPTION = (
 )
 
 
-@router.get("/health", summary="Answers while the service is up")
-async def health(service: Annotated[Service, Depends(get_service)]) -> dict[str, Any]:
-    # The workers, the gradings in flight and the queue's size, for probes and load tests.
+@router.get(
+    "/health",
+    summary="Whether a grading worker can take a job",
+    responses={503: {"description": "No worker can take a job now (`status` degraded, and why)"}},
+)
+async def health(service: Annotated[Service, Depends(get_service)]) -> JSONResponse:
+    # 200 and status "ok" while a worker can take a job; 503, "degraded" and the reason while
+    # none can (the workers cannot start, or the pool is being rebuilt). With the workers, the
+    # gradings in flight and the queue's sizes, for probes and load tests.
     settings = service.settings
-    return {
-        "status": "ok",
+    state = service.health()
+    body: dict[str, Any] = {
+        "status": "ok" if state.ok else "degraded",
         "workers": settings.worker_count,
         "grading": service.in_flight,
         "queue_size": settings.queue_size,
+        "client_queue_size": settings.client_queue_size,
     }
+    if not state.ok:
+        body["reason"] = state.reason
+    return JSONResponse(body, status_code=200 if state.ok else 503)
 
 
 @router.get("/exercises", summary="The exercises and their checks")
@@ -51,6 +63,7 @@ async def exercises(service: Annotated[Service, Depends(get_service)]) -> list[d
     dependencies=[Depends(check_multipart)],
 )
 async def grade(
+    request: Request,
     service: Annotated[Service, Depends(get_service)],
     shader: Annotated[UploadFile | None, File(description="The vertex shader (.vert)")] = None,
     exercise: Annotated[list[str] | None, Form(description="Exercise number, repeatable")] = None,
@@ -70,6 +83,7 @@ async def grade(
         widget_of(widget),
         seed_of(seed),
         images,
+        Client.of(request),
     )
     body = report.to_dict()
     body["images"] = await asyncio.to_thread(image_urls, report.images) if images else {}

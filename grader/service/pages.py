@@ -16,7 +16,7 @@ from grader.service.forms import (
     widget_from_form,
 )
 from grader.service.grading import grade_upload, image_urls
-from grader.service.state import Service, get_service
+from grader.service.state import Client, Service, get_service
 
 router = APIRouter()
 
@@ -36,7 +36,7 @@ async def page_grade(request: Request, service: Annotated[Service, Depends(get_s
         data, name = await page_shader(form, service.grading.max_source_bytes)
         chosen = page_exercises(form, service.exercises)
         widget = widget_from_form(form)
-    report = await grade_upload(service, data, name, chosen, widget, None, True)
+    report = await grade_upload(service, data, name, chosen, widget, None, True, Client.of(request))
     pictures = await asyncio.to_thread(image_urls, report.images)
     return HTMLResponse(
         service.render(
