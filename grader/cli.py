@@ -56,6 +56,8 @@ class _Commands(click.Group):
             return super().invoke(ctx)
         except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit, KeyboardInterrupt):
             raise
+        except SceneError as exc:  # a teacher's scene, exercise, model or mistakes file: an input
+            raise _Usage(str(exc)) from None
         except Exception:
             logging.getLogger("grader").exception("the grader failed")
             click.echo("grader: the grader failed (the traceback is above); nothing was graded", err=True)

@@ -101,3 +101,36 @@ def test_exercises_lists_checks():
     listing = json.loads(result.stdout)
     assert [e["exercise"] for e in listing] == [1, 2, 3, 4, 5, 6]
     assert all(sum(c["points"] for c in e["checks"]) == 10 for e in listing)
+
+
+def test_a_broken_teacher_file_is_one_line_and_exit_2(monkeypatch):
+    from click.testing import CliRunner
+
+    import grader.submit
+    from grader.cli import main
+    from grader.errors import SceneError
+
+    def broken(settings):
+        raise SceneError("scenes/exercises/ex1.toml: Expected '=' after a key (line 3)")
+
+    monkeypatch.setattr(grader.submit, "exercise_table", broken)
+    result = CliRunner().invoke(main, ["grade", str(ROOT / "examples" / "broken" / "ex2.vert")])
+    assert result.exit_code == 2
+    assert result.output.strip() == "grader: scenes/exercises/ex1.toml: Expected '=' after a key (line 3)"
+
+
+def test_a_bug_in_the_grader_is_exit_3_with_its_traceback(monkeypatch, caplog):
+    from click.testing import CliRunner
+
+    import grader.submit
+    from grader.cli import main
+
+    def bug(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(grader.submit, "prepare", bug)
+    monkeypatch.setattr(grader.cli, "grade_submission", grader.submit.grade_submission)
+    result = CliRunner().invoke(main, ["grade", str(ROOT / "examples" / "broken" / "ex2.vert")])
+    assert result.exit_code == 3 and "nothing was graded" in result.output
+    (record,) = [r for r in caplog.records if r.name == "grader"]
+    assert record.exc_info is not None and "ZeroDivisionError: a bug" in caplog.text

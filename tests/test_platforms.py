@@ -190,3 +190,15 @@ def test_a_grader_failure_exits_3_and_is_no_grade(tmp_path):
     )
     assert result.returncode == 3
     assert "[error]" in result.stdout and "this is not a grade" in result.stderr
+
+
+@pytest.mark.slow
+def test_gradescope_records_no_zero_when_the_grader_fails(tmp_path):
+    from grader import Settings
+
+    root = tmp_path / "autograder"
+    lay_out(root / "submission", {"ex1.vert": LAMBERT})
+    data = run_autograder(root, settings=Settings(worker_memory_mb=60))  # no worker can start
+    assert "score" not in data and data["tests"] == []
+    assert "was not graded" in data["output"]
+    assert json.loads((root / "results" / "results.json").read_text()) == data

@@ -156,6 +156,7 @@ def failure_report(settings: Settings, job: GradeJob, status: str, message: str)
 
 def grader_fault(settings: Settings, job: GradeJob, exc: Exception) -> Report:
     """The answer for a job the grader itself failed on (a bug, not the student's doing)."""
+    logger.error("the grader failed on %s", job.source.name, exc_info=exc)  # the worker's traceback too
     return failure_report(
         settings,
         job,

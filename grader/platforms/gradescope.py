@@ -28,7 +28,8 @@ from typing import Any
 from grader.errors import GraderError, UsageError
 from grader.grading.pool import WorkerPool
 from grader.report.formats import GRADESCOPE_VISIBILITY, gradescope_failure, to_gradescope
-from grader.report.records import format_points
+from grader.report.records import SubmissionReport, format_points
+from grader.report.text import submission_text
 from grader.settings import PROJECT_ROOT, Settings
 from grader.submission.files import HandIn
 from grader.submit import grade_submission
@@ -125,7 +126,8 @@ def run_autograder(
         settings = settings or Settings.from_env()
         handed_in = HandIn.from_path(root / "submission", settings.max_source_bytes)
         with WorkerPool(settings, jobs=1, warm=False) as pool:
-            data = to_gradescope(grade_submission(handed_in, pool), visibility=visibility)
+            result = grade_submission(handed_in, pool)
+        data = to_gradescope(result, visibility=visibility) if result.gradable else _not_graded(result)
     except UsageError as exc:
         data = gradescope_failure(f"Nothing was graded: {exc}.")
     except GraderError as exc:
@@ -134,6 +136,18 @@ def run_autograder(
         raise
     results.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return data
+
+
+def _not_graded(result: SubmissionReport) -> dict[str, Any]:
+    """Results for a submission the grader itself failed on: the reason and no score at all, so
+    that Gradescope records no 0 as a grade (the run is marked failed, and can be run again)."""
+    return {
+        "execution_time": round(result.seconds, 3),
+        "output": "The autograder failed on this submission; it was not graded. Tell your teacher.\n\n"
+        + submission_text(result),
+        "visibility": "visible",
+        "tests": [],
+    }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -150,7 +164,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--visibility", choices=GRADESCOPE_VISIBILITY, default="visible")
     args = parser.parse_args(argv)
     data = run_autograder(args.root, visibility=args.visibility)
-    print(f"{format_points(data['score'])} points; results in {args.root / 'results' / 'results.json'}")
+    where = args.root / "results" / "results.json"
+    if "score" not in data:
+        print(f"the autograder failed on this submission: not graded; results in {where}")
+        return 3
+    print(f"{format_points(data['score'])} points; results in {where}")
     return 0
 
 
