@@ -275,3 +275,16 @@ def test_copies_in_a_class_are_graded_once():
     pool = _CountingPool()
     results = grade_class(students, pool)
     assert len(pool.jobs) == 2 and len(results) == 4
+
+
+def test_a_grader_failure_is_no_score_in_the_row_or_the_json():
+    work = plan({"ex1.vert": SHADER, "ex2.vert": SHADER})
+    failed = report({2: 0.0}, "error")
+    result = graded(work, [report({1: 10.0}), failed])
+    row = student_result("ana", result, EXERCISES)
+    assert row.scores[1] == 10.0 and row.scores[2] is None and row.status == "error"
+    table = list(csv.DictReader(io.StringIO(results_csv([row], EXERCISES))))
+    assert (table[0]["ex1"], table[0]["ex2"]) == ("10", "")
+    data = result.to_dict()
+    assert data["score"] is None and data["shaders"][1]["score"] is None
+    assert data["shaders"][1]["exercises"][0]["score"] is None and data["shaders"][0]["score"] == 10.0

@@ -123,7 +123,7 @@ def test_a_service_whose_workers_cannot_start_answers_at_once_and_is_degraded(tm
         server.stop(signal.SIGKILL)
     assert answer.status_code == 200 and answered_s < 10
     report = answer.json()
-    assert report["status"] == "error" and report["score"] == 0
+    assert report["status"] == "error" and report["score"] is None  # no grade, not a 0
     assert "No grading worker could start (" in report["findings"][0]["message"]
     assert health.status_code == 503 and health.json()["status"] == "degraded"
     assert "GRADER_WORKER_MEMORY_MB=60" in health.json()["reason"] and health.json()["workers"] == 2

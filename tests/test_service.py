@@ -525,3 +525,15 @@ def test_a_client_that_stops_waiting_leaves_its_job_counted_until_it_ends(tmp_pa
         return seen
 
     assert asyncio.run(scenario()) == [1, 0]
+
+
+def test_a_report_the_grader_failed_on_shows_no_score(fake, monkeypatch):
+    client, pool = fake
+    failed = Report(
+        0.0, 10.0, "error", CompileResult(ok=True), [ExerciseResult(1, "Exercise 1", 0.0, 10.0, [])]
+    )
+    monkeypatch.setattr(pool, "_answer", lambda job: failed)
+    body = client.post("/grade", files=upload(), data={"images": "false"}).json()
+    assert body["status"] == "error" and body["score"] is None
+    page = client.post("/", files=upload())
+    assert page.status_code == 200 and "not graded" in page.text

@@ -11,6 +11,7 @@ from typing import Any
 
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
+    STATUS_ERROR,
     STATUS_GRADED,
     STATUS_INVALID,
     Report,
@@ -61,8 +62,9 @@ def student_result(student: str, result: SubmissionReport, exercises: Sequence[i
         if report.status == STATUS_INVALID:
             notes.extend(f.message for f in report.findings)
             continue
-        for exercise in report.exercises:
-            scores[exercise.exercise] = exercise.score
+        if report.status != STATUS_ERROR:  # the grader failed: no score, not a 0 in the gradebook
+            for exercise in report.exercises:
+                scores[exercise.exercise] = exercise.score
         max_score += report.max_score
         statuses.append(report.status)
         if report.status != STATUS_GRADED:

@@ -122,6 +122,10 @@ class Report:
         data.pop("images")
         if not timing:
             data.pop("timing")
+        if self.status == STATUS_ERROR:  # the grader failed: no score at all, not a 0 to record
+            data["score"] = None
+            for exercise in data["exercises"]:
+                exercise["score"] = None
         return data
 
     def to_json(self, *, timing: bool = True, indent: int | None = 2) -> str:
@@ -199,7 +203,7 @@ class SubmissionReport:
         if self.single and len(self.shaders) == 1:
             return self.shaders[0].report.to_dict(timing=timing)
         data: dict[str, Any] = {
-            "score": self.score,
+            "score": self.score if self.gradable else None,
             "max_score": self.max_score,
             "status": self.status,
             "widget": self.widget,

@@ -26,7 +26,7 @@ from grader.grading.job import GradeJob
 from grader.grading.pool import PoolHealth, Runner, WorkerPool
 from grader.jobs.store import BatchRunner, JobStore
 from grader.report.catalog import catalog
-from grader.report.records import Report
+from grader.report.records import Report, format_points
 from grader.service.errors import BatchDisabled, RequestError, ServiceBusy, Unauthorized
 from grader.service.settings import ServiceSettings
 
@@ -84,6 +84,8 @@ class Service:
         self._templates = Environment(
             loader=FileSystemLoader(_TEMPLATES), autoescape=select_autoescape(["html"])
         )
+        # Points as every output writes them; a report the grader failed on has none.
+        self._templates.globals["points"] = lambda x: "not graded" if x is None else format_points(x)
 
     @property
     def pool(self) -> Runner:
