@@ -134,3 +134,11 @@ def test_a_bug_in_the_grader_is_exit_3_with_its_traceback(monkeypatch, caplog):
     assert result.exit_code == 3 and "nothing was graded" in result.output
     (record,) = [r for r in caplog.records if r.name == "grader"]
     assert record.exc_info is not None and "ZeroDivisionError: a bug" in caplog.text
+
+
+def test_a_broken_model_is_a_usage_error_not_a_zero(tmp_path):
+    model = tmp_path / "Patricio.obj"
+    model.write_text("v 0 0 0\n")  # no faces
+    result = run("grade", str(ROOT / "examples" / "broken" / "ex2.vert"), "--model", str(model))
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.startswith("grader: ") and len(result.stderr.strip().splitlines()) == 1

@@ -314,17 +314,19 @@ def test_batch_grades_a_class_zip_for_a_teacher(fake):
             "ana": {"ex1.vert": SHADER, "ex2.vert": SHADER},
             "bob": {"final.vert": SHADER},
             "cid": {"x.txt": b""},
+            "dan": {"src/ex1.vert": SHADER, "widget.json": b"{" * 5000},  # a sub-folder, a bad widget
         }
     )
     answer = client.post("/batch", files={"zip": ("class.zip", data, "application/zip")}, headers=AUTH)
     assert answer.status_code == 202, answer.text
     job = answer.json()
-    assert job["students"] == 3 and answer.headers["Location"] == f"/batch/{job['id']}"
+    assert job["students"] == 4 and answer.headers["Location"] == f"/batch/{job['id']}"
     body = wait_done(client, job["id"])
-    assert body["state"] == "done" and body["graded"] == 3
+    assert body["state"] == "done" and body["graded"] == 4
     rows = {r["student"]: r for r in body["results"]}
     assert rows["ana"]["total"] == 20 and rows["bob"]["total"] == 60
     assert rows["cid"]["status"] == "invalid" and rows["cid"]["message"] == "no .vert file"
+    assert rows["dan"]["total"] == 10 and "graded without widget values" in rows["dan"]["message"]
     csv_text = client.get(body["csv_url"], headers=AUTH)
     assert csv_text.headers["content-type"].startswith("text/csv")
     assert csv_text.text == body["csv"]
