@@ -23,7 +23,7 @@ from grader.grading.pool import Runner
 from grader.report.classes import StudentResult, student_result
 from grader.report.records import SubmissionReport
 from grader.settings import Settings
-from grader.submission.discover import Plan, ShaderFile, plan
+from grader.submission.discover import EXERCISE_FOLDER, Plan, ShaderFile, plan
 from grader.submission.files import HandIn, limit, wanted
 from grader.submit import ClassGrading, Prepared, exercise_table, prepare_plan
 
@@ -118,10 +118,7 @@ def _zip_students(
     if len(entries) > limits.max_entries:
         raise InvalidClass(f"the zip holds {len(entries)} entries; the limit is {limits.max_entries}")
     paths = [(info, parts) for info in entries if (parts := _zip_parts(info)) is not None]
-    # A zip of the class folder itself: every shader (or, with none, every file) is below one
-    # top folder and none sits directly in it.
-    basis = [parts for _, parts in paths if wanted("/".join(parts))] or [parts for _, parts in paths]
-    if len({parts[0] for parts in basis}) == 1 and all(len(parts) > 2 for parts in basis):
+    if _is_class_folder([parts for _, parts in paths]):
         paths = [(info, parts[1:]) for info, parts in paths]
     budget = limits.max_total_bytes
     classes: dict[str, dict[str, bytes]] = {}
@@ -144,6 +141,16 @@ def _zip_students(
             raise InvalidClass(f"the zip unpacks to more than {limits.max_total_bytes} bytes")
         files[relative] = content
     return classes
+
+
+def _is_class_folder(paths: list[tuple[str, ...]]) -> bool:
+    """Whether the zip holds the class folder itself: every shader (or, with none, every file)
+    is below one top folder, none sits directly in it, and what is below it is not a part of one
+    student's work (a folder named for exercises, the skeleton's shaders/)."""
+    basis = [parts for parts in paths if wanted("/".join(parts))] or paths
+    if len({parts[0] for parts in basis}) != 1 or not all(len(parts) > 2 for parts in basis):
+        return False
+    return not any(parts[1] == "shaders" or EXERCISE_FOLDER.match(parts[1]) for parts in basis)
 
 
 def _zip_parts(info: zipfile.ZipInfo) -> tuple[str, ...] | None:

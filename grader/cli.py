@@ -158,8 +158,8 @@ def grade(
     exN.vert is graded on exercise N and shaders/basicLlumShader.vert on the others, with the
     folder's widget.json. Exit status: 0 when grading ran, 1 when the score is below
     --min-score, 2 for a usage error, 3 when the grader itself failed."""
-    settings = _settings(seed, model, time_limit)
     try:
+        settings = Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
         handed_in = _handed_in(shader, settings)
         values = load_widget_file(widget) if widget is not None else None
         _check_model(settings)

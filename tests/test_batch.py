@@ -288,3 +288,12 @@ def test_a_grader_failure_is_no_score_in_the_row_or_the_json():
     data = result.to_dict()
     assert data["score"] is None and data["shaders"][1]["score"] is None
     assert data["shaders"][1]["exercises"][0]["score"] is None and data["shaders"][0]["score"] == 10.0
+
+
+def test_a_zip_of_one_students_exercise_folders_is_one_student():
+    data = make_zip({"alice/Ex1/a.vert": SHADER, "alice/Ex2_3/b.vert": SHADER})
+    (student,) = read_class_zip(data, Settings())
+    assert student.student == "alice"
+    assert [(f.name, f.exercises) for f in student.files] == [("Ex1/a.vert", (1,)), ("Ex2_3/b.vert", (2, 3))]
+    (skeleton,) = read_class_zip(make_zip({"bob/shaders/basicLlumShader.vert": SHADER}), Settings())
+    assert skeleton.student == "bob"

@@ -194,3 +194,33 @@ def test_a_widget_file_names_itself_in_its_errors(tmp_path):
     widget.write_text('{"key_moves": {"K": [1, 2]}}')
     with pytest.raises(InvalidWidget, match=r"widget.json: key_moves.K must be a list of 3 numbers"):
         load_widget_file(widget)
+
+
+def test_folder_names_that_are_ranges_or_odd_never_break_discovery():
+    for name, numbers in [("Ex1-2-3", (1, 2, 3)), ("Ex 1 - 2", (1, 2)), ("Ex1--2", (1, 2)), ("Ej3-1", (3,))]:
+        assert graded(planned({f"{name}/main.vert": SHADER, "ex4.vert": SHADER}, tuple(numbers))) == [
+            (f"{name}/main.vert", numbers)
+        ]
+
+
+def test_links_and_dot_files_are_not_read(tmp_path):
+    (tmp_path / "repo").mkdir()
+    (tmp_path / "secret.vert").write_bytes(SHADER)
+    (tmp_path / "repo" / "ex1.vert").symlink_to(tmp_path / "secret.vert")  # could be the reference
+    (tmp_path / "repo" / "main.vert").write_bytes(SHADER)
+    (tmp_path / "repo" / "._main.vert").write_bytes(b"\x00\x05\x16\x07 AppleDouble")
+    handed_in = HandIn.from_path(tmp_path / "repo", LIMIT)
+    assert sorted(handed_in.files) == ["main.vert"]
+
+
+def test_two_widget_files_at_one_depth_are_said():
+    found = planned({"a/widget.json": b"{}", "b/widget.json": b"{}", "ex1.vert": SHADER})
+    assert found.widget_name is None
+    assert any(
+        "two widget.json files" in p and "a/widget.json and b/widget.json" in p for p in found.problems
+    )
+
+
+def test_unused_candidates_raise_no_false_alarm():
+    files = {f"ex{n}.vert": SHADER for n in EXERCISES} | {"a/x.vert": SHADER, "b/y.vert": SHADER}
+    assert not any("cannot tell" in p for p in planned(files).problems)

@@ -202,3 +202,29 @@ def test_gradescope_records_no_zero_when_the_grader_fails(tmp_path):
     assert "score" not in data and data["tests"] == []
     assert "was not graded" in data["output"]
     assert json.loads((root / "results" / "results.json").read_text()) == data
+
+
+@pytest.mark.slow
+def test_gradescope_records_no_zero_for_a_teachers_bad_setting(tmp_path, monkeypatch):
+    root = tmp_path / "autograder"
+    lay_out(root / "submission", {"ex1.vert": LAMBERT})
+    monkeypatch.setenv("GRADER_TIME_LIMIT", "abc")
+    data = run_autograder(root)
+    assert "score" not in data and "GRADER_TIME_LIMIT" in data["output"] and "teacher" in data["output"]
+
+
+@pytest.mark.slow
+def test_prairielearn_gets_results_for_a_bad_setting_too(tmp_path):
+    out = tmp_path / "no" / "such" / "results.json"
+    env = {**os.environ, "GRADER_TIME_LIMIT": "abc"}
+    result = subprocess.run(
+        [*GRADER, "grade", str(REFERENCES / "ex1.vert"), "--format", "prairielearn", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+        env=env,
+    )
+    assert result.returncode == 2 and "GRADER_TIME_LIMIT" in result.stderr
+    data = json.loads(out.read_text())
+    assert data["gradable"] is False and "GRADER_TIME_LIMIT" in data["message"]

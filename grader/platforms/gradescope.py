@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
 import zipfile
@@ -25,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from grader.errors import GraderError, UsageError
+from grader.errors import InvalidSetting, UsageError
 from grader.grading.pool import WorkerPool
 from grader.report.formats import GRADESCOPE_VISIBILITY, gradescope_failure, to_gradescope
 from grader.report.records import SubmissionReport, format_points
@@ -34,6 +35,7 @@ from grader.settings import PROJECT_ROOT, Settings
 from grader.submission.files import HandIn
 from grader.submit import grade_submission
 
+logger = logging.getLogger(__name__)
 ROOT_VARIABLE = "GRADER_AUTOGRADER_ROOT"
 # What the grader needs at run time, relative to the project's root; scenes/ carries the
 # selftest's goldens (scenes/selftest) and the bench's corpus (scenes/corpus) too.
@@ -119,7 +121,8 @@ def run_autograder(
     root: Path, *, settings: Settings | None = None, visibility: str = "visible"
 ) -> dict[str, Any]:
     """Grades `root`/submission into `root`/results/results.json and returns what it wrote. A
-    submission with nothing to grade gets results that say why, with no points."""
+    submission with nothing to grade gets results that say why, with no points; where the grader
+    or the teacher's set-up failed, results with the reason and no score at all."""
     results = root / "results" / "results.json"
     results.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -128,26 +131,27 @@ def run_autograder(
         with WorkerPool(settings, jobs=1, warm=False) as pool:
             result = grade_submission(handed_in, pool)
         data = to_gradescope(result, visibility=visibility) if result.gradable else _not_graded(result)
+    except InvalidSetting as exc:  # the teacher's set-up, not the student's doing
+        data = _failed(f"The autograder is not set up right ({exc}); tell your teacher.")
     except UsageError as exc:
         data = gradescope_failure(f"Nothing was graded: {exc}.")
-    except GraderError as exc:
-        data = gradescope_failure(f"The autograder could not run ({exc}); tell your teacher.")
-        results.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        raise
+    except Exception as exc:  # a fault of the grader's own: logged, and no grade
+        logger.error("the autograder failed", exc_info=exc)
+        data = _failed(f"The autograder failed ({type(exc).__name__}: {exc}); tell your teacher.")
     results.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return data
 
 
+def _failed(message: str, seconds: float = 0.0) -> dict[str, Any]:
+    """Results with the reason and no score at all, so that Gradescope records no 0 as a grade
+    (the run is marked failed, and can be run again)."""
+    return {"execution_time": round(seconds, 3), "output": message, "visibility": "visible", "tests": []}
+
+
 def _not_graded(result: SubmissionReport) -> dict[str, Any]:
-    """Results for a submission the grader itself failed on: the reason and no score at all, so
-    that Gradescope records no 0 as a grade (the run is marked failed, and can be run again)."""
-    return {
-        "execution_time": round(result.seconds, 3),
-        "output": "The autograder failed on this submission; it was not graded. Tell your teacher.\n\n"
-        + submission_text(result),
-        "visibility": "visible",
-        "tests": [],
-    }
+    """Results for a submission the grader itself failed on."""
+    message = "The autograder failed on this submission; it was not graded. Tell your teacher.\n\n"
+    return _failed(message + submission_text(result), result.seconds)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

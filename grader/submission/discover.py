@@ -98,7 +98,7 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
         if chosen_file is not None:
             assigned.setdefault(chosen_file, []).append(number)
     rest = tuple(n for n in wanted if not any(n in numbers for numbers in assigned.values()))
-    lone = _lone(found.others, problems)
+    lone = _lone(found.others, problems if rest else [])
     if lone is not None and rest:
         assigned.setdefault(lone, []).extend(rest)
     elif lone is not None and not chosen:
@@ -161,9 +161,8 @@ def _exercise_folder(path: str, exercises: Sequence[int]) -> tuple[str, set[int]
         match = EXERCISE_FOLDER.match(parts[depth - 1])
         if match is not None:
             numbers = set()
-            for group in re.split(r"[\s_.,+&]+", match[1]):
-                low, _, high = group.partition("-")
-                numbers.update(range(int(low), int(high or low) + 1))
+            for low, high in re.findall(r"(\d{1,2})(?:\s*-\s*(\d{1,2}))?", match[1]):
+                numbers.update(range(int(low), max(int(low), int(high or low)) + 1))
             if numbers & set(exercises):
                 return "/".join(parts[:depth]), numbers & set(exercises)
     return None
@@ -186,7 +185,8 @@ def _shader(name: str, exercises: tuple[int, ...], data: bytes, max_source_bytes
 
 
 def _widget(handed_in: HandIn, problems: list[str]) -> tuple[dict[str, Any], str | None]:
-    found = _shallowest([p for p in handed_in.files if PurePosixPath(p).name == WIDGET_FILE], WIDGET_FILE, [])
+    widgets = [p for p in handed_in.files if PurePosixPath(p).name == WIDGET_FILE]
+    found = _shallowest(widgets, f"{WIDGET_FILE} files (graded without widget values)", problems)
     if found is None:
         return {}, None
     try:

@@ -58,6 +58,8 @@ def wanted(relative: str) -> bool:
     parts = PurePosixPath(relative).parts
     if not parts or any(p.startswith(".") or p in _SKIPPED_DIRS for p in parts[:-1]):
         return False
+    if parts[-1].startswith("."):  # macOS's ._ex1.vert beside ex1.vert, editors' backups
+        return False
     return parts[-1].lower().endswith(SHADER_SUFFIX) or parts[-1] == WIDGET_FILE
 
 
@@ -76,7 +78,7 @@ def _read(path: Path, limit: int) -> bytes:
 
 def _walk(root: Path) -> Iterator[tuple[str, Path]]:
     """Files under `root` with their relative paths, skipping hidden folders (.git, .venv),
-    build folders and links to folders; sorted, so the same folder gives the same submission."""
+    build folders and links; sorted, so the same folder gives the same submission."""
     level = [root]
     while level:
         folders: list[Path] = []
@@ -86,7 +88,9 @@ def _walk(root: Path) -> Iterator[tuple[str, Path]]:
             except OSError:
                 continue
             for entry in entries:
-                if entry.is_dir() and not entry.is_symlink():
+                if entry.is_symlink():
+                    continue  # a link may point out of the submission (at a reference shader)
+                if entry.is_dir():
                     if not entry.name.startswith(".") and entry.name not in _SKIPPED_DIRS:
                         folders.append(entry)
                 elif entry.is_file():
