@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -89,6 +90,8 @@ class _MinScore(click.ParamType):
         try:
             number = float(text.rstrip("%"))
         except ValueError:
+            self.fail(f"{value!r} is not a number of points or a percentage such as 80%", param, ctx)
+        if not math.isfinite(number):
             self.fail(f"{value!r} is not a number of points or a percentage such as 80%", param, ctx)
         if number < 0 or (text.endswith("%") and number > 100):
             self.fail(f"{value!r} is out of range", param, ctx)

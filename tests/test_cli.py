@@ -142,3 +142,9 @@ def test_a_broken_model_is_a_usage_error_not_a_zero(tmp_path):
     result = run("grade", str(ROOT / "examples" / "broken" / "ex2.vert"), "--model", str(model))
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.startswith("grader: ") and len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1", "120%"])
+def test_min_score_must_be_a_number_in_range(value):
+    result = run("grade", str(ROOT / "examples" / "broken" / "ex2.vert"), "--min-score", value)
+    assert result.returncode == 2 and "--min-score" in result.stderr
