@@ -4,57 +4,35 @@ a clock of the test's, so no test waits), without EGL."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
 from types import SimpleNamespace
 from typing import Any
 
-import moderngl
 import numpy as np
 import pytest
 
 import grader.grading.capture as capture
+from conftest import assert_no_gl
 from grader import Settings
 from grader.engine.fake import FakeEngine, FakeProgram
-from grader.engine.gl import GLContext
 from grader.engine.host import LightSpace, find_light_uniforms
 from grader.engine.model import Material
 from grader.engine.protocol import Draw
 from grader.engine.scene import HostState, Scene
 from grader.errors import GradingTimeout
 from grader.grading.capture import Captures, StudentRun, differences, student_outputs, too_slow
-from grader.grading.exercises import Exercise, load_exercises
 from grader.grading.reference import ReferenceSide
 
 SETTINGS = Settings(image_size=64)
 FOREVER = float("inf")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def no_gl() -> Iterator[None]:
-    """Every test of this module runs without EGL: asking for a context is a failure."""
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a capture-stage test asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
-        yield
+pytestmark = pytest.mark.usefixtures("no_gl")
 
 
 @pytest.fixture(scope="module")
-def scene(no_gl: None) -> Scene:
-    return Scene.load(SETTINGS.scenes_dir)
-
-
-@pytest.fixture(scope="module")
-def ex2() -> Exercise:
-    return load_exercises(SETTINGS.scenes_dir, SETTINGS.reference_dir)[2]
-
-
-@pytest.fixture(scope="module")
-def lab(no_gl: None) -> FakeEngine:
+def lab() -> FakeEngine:
     return FakeEngine.for_lab(SETTINGS)
 
 
@@ -113,10 +91,7 @@ def base(scene: Scene, **changes: Any) -> HostState:
 
 
 def test_no_test_here_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 def test_each_draw_is_captured_once_and_shared(scene) -> None:

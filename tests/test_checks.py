@@ -4,25 +4,22 @@ without EGL, in milliseconds."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-import moderngl
 import numpy as np
 import pytest
 
+from conftest import assert_no_gl, warm_reference
 from grader import Settings
 from grader.engine.fake import REFERENCES, FakeEngine, FakeProgram, FakeShader
-from grader.engine.gl import GLContext
 from grader.engine.host import find_light_uniforms
 from grader.engine.protocol import Draw
-from grader.engine.scene import OBJECTS, HostState, Scene
+from grader.engine.scene import HostState, Scene
 from grader.errors import GradingTimeout
 from grader.grading.capture import Captures, StudentRun, differences
 from grader.grading.checks import capture_check, describe_sample, image_check, run_checks
-from grader.grading.exercises import Check, Exercise, load_exercises
+from grader.grading.exercises import Check, Exercise
 from grader.grading.judge import judge_floor_wall_material, judge_keys, judge_light_uniforms
-from grader.grading.mistakes import load_mistakes
 from grader.grading.reference import ReferenceSide
 from grader.submission.widget import Widget, parse_widget
 
@@ -31,54 +28,19 @@ FOREVER = float("inf")
 """A deadline that never passes."""
 
 
-@pytest.fixture(autouse=True, scope="module")
-def no_gl() -> Iterator[None]:
-    """Every test of this module runs without EGL: asking for a context is a failure."""
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a check-stage test asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
-        yield
+pytestmark = pytest.mark.usefixtures("no_gl")
 
 
 @pytest.fixture(scope="module")
-def engine(no_gl: None) -> FakeEngine:
+def engine() -> FakeEngine:
     return FakeEngine.for_lab(SETTINGS)
 
 
 @pytest.fixture(scope="module")
-def scene() -> Scene:
-    return Scene.load(SETTINGS.scenes_dir)
-
-
-@pytest.fixture(scope="module")
-def exercises() -> dict[int, Exercise]:
-    return load_exercises(SETTINGS.scenes_dir, SETTINGS.reference_dir)
-
-
-@pytest.fixture(scope="module")
-def ref(engine: FakeEngine, scene: Scene, exercises: dict[int, Exercise]) -> ReferenceSide:
-    """The reference side, with exercise 2's outputs, lighting and picture computed once here
-    (as a worker's warm-up does) rather than in whichever test comes first."""
-    side = ReferenceSide(
-        SETTINGS, scene, load_mistakes(SETTINGS.scenes_dir, SETTINGS.reference_dir), lambda: engine
-    )
-    exercise = exercises[2]
-    states = side.states(exercise, Widget(), SETTINGS.seed)
-    for state in states:
-        for obj in OBJECTS:
-            side.outputs(exercise.reference_source, state, obj)
-            side.lighting(state, obj)
-    side.image(exercise, states[0])
+def ref(engine: FakeEngine, scene: Scene, ex2: Exercise) -> ReferenceSide:
+    side = warm_reference(SETTINGS, scene, engine, ex2)
+    side.image(ex2, side.states(ex2, Widget(), SETTINGS.seed)[0])
     return side
-
-
-@pytest.fixture(scope="module")
-def ex2(exercises: dict[int, Exercise]) -> Exercise:
-    return exercises[2]
 
 
 @pytest.fixture(scope="module")
@@ -117,10 +79,7 @@ class Shifted:
 
 
 def test_no_test_here_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 @pytest.mark.parametrize(

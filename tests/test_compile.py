@@ -10,11 +10,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-import moderngl
 import pytest
 
-from conftest import grade_text, reference
-from grader.engine.gl import GLContext
+from conftest import assert_no_gl, grade_text, reference, refusing_gl
 from grader.engine.host import LightUniforms
 from grader.engine.protocol import Interface, ShaderBuildError
 from grader.engine.scene import ShaderNames
@@ -40,13 +38,7 @@ def no_gl(request: pytest.FixtureRequest) -> Iterator[None]:
     if "grader" in request.fixturenames:
         yield
         return
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a compile-stage test without `grader` asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
+    with refusing_gl():
         yield
 
 
@@ -75,10 +67,7 @@ def kinds(findings) -> list[str]:
 
 
 def test_no_test_here_but_the_gl_ones_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 # Build errors, from logs written by hand.

@@ -3,20 +3,18 @@ engine: which known mistake is named, the NaN and loop causes, and their order, 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-import moderngl
 import numpy as np
 import pytest
 
 import grader.grading.diagnosis as diagnosis
+from conftest import assert_no_gl, warm_reference
 from grader import Settings
 from grader.engine.fake import FakeEngine, FakeProgram, FakeShader, parse_spec
-from grader.engine.gl import GLContext
 from grader.engine.host import find_light_uniforms
 from grader.engine.protocol import Draw
-from grader.engine.scene import OBJECTS, HostState, Scene
+from grader.engine.scene import HostState, Scene
 from grader.grading.capture import Captures, StudentRun
 from grader.grading.checks import run_checks
 from grader.grading.diagnosis import (
@@ -28,8 +26,7 @@ from grader.grading.diagnosis import (
     nan_mistake,
     non_finite_findings,
 )
-from grader.grading.exercises import Exercise, load_exercises
-from grader.grading.mistakes import load_mistakes
+from grader.grading.exercises import Exercise
 from grader.grading.reference import ReferenceSide
 from grader.report.records import CheckResult, ExerciseResult
 from grader.submission.widget import Widget
@@ -38,44 +35,17 @@ SETTINGS = Settings(image_size=64, image_checks=False)  # the diagnosis looks at
 FOREVER = float("inf")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def no_gl() -> Iterator[None]:
-    """Every test of this module runs without EGL: asking for a context is a failure."""
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a diagnosis test asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
-        yield
+pytestmark = pytest.mark.usefixtures("no_gl")
 
 
 @pytest.fixture(scope="module")
-def engine(no_gl: None) -> FakeEngine:
+def engine() -> FakeEngine:
     return FakeEngine.for_lab(SETTINGS)
 
 
 @pytest.fixture(scope="module")
-def scene() -> Scene:
-    return Scene.load(SETTINGS.scenes_dir)
-
-
-@pytest.fixture(scope="module")
-def ex2() -> Exercise:
-    return load_exercises(SETTINGS.scenes_dir, SETTINGS.reference_dir)[2]
-
-
-@pytest.fixture(scope="module")
 def ref(engine: FakeEngine, scene: Scene, ex2: Exercise) -> ReferenceSide:
-    """The reference side, with exercise 2's reference outputs and lighting computed once here."""
-    mistakes = load_mistakes(SETTINGS.scenes_dir, SETTINGS.reference_dir)
-    side = ReferenceSide(SETTINGS, scene, mistakes, lambda: engine)
-    for state in side.states(ex2, Widget(), SETTINGS.seed):
-        for obj in OBJECTS:
-            side.outputs(ex2.reference_source, state, obj)
-            side.lighting(state, obj)
-    return side
+    return warm_reference(SETTINGS, scene, engine, ex2)
 
 
 @pytest.fixture(scope="module")
@@ -133,10 +103,7 @@ SWAPPED = CheckResult("keys", "K and L", 0.0, 2.0, False, "K and L are swapped."
 
 
 def test_no_test_here_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 @pytest.mark.parametrize(

@@ -12,11 +12,11 @@ import logging
 from collections.abc import Iterator
 from dataclasses import replace
 
-import moderngl
 import numpy as np
 import pytest
 
 import grader.engine.gl as gl
+from conftest import assert_no_gl
 from grader import Grader, Settings, decode_source, parse_widget
 from grader.engine import protocol
 from grader.engine.fake import MISTAKES, REFERENCES, FakeEngine, FakeShader, parse_spec
@@ -36,29 +36,14 @@ PHONG_ATTRIBUTES = {"vertex": 3, "normal": 3, "matamb": 3, "matdiff": 3, "matspe
 MATRICES = {"proj": 16, "view": 16, "TG": 16}
 
 
-@pytest.fixture(autouse=True, scope="module")
-def no_gl() -> Iterator[None]:
-    """Every test of this module runs without EGL: asking for a context is a failure."""
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a fake-engine test asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
-        yield
+pytestmark = pytest.mark.usefixtures("no_gl")
 
 
 @pytest.fixture(scope="module")
-def lab(no_gl: None) -> Iterator[Grader]:
+def lab() -> Iterator[Grader]:
     """One Grader on a fake that knows the references and the known mistakes."""
     with Grader(SETTINGS, FakeEngine.for_lab(SETTINGS)) as grader:
         yield grader
-
-
-@pytest.fixture(scope="module")
-def scene() -> Scene:
-    return Scene.load(SETTINGS.scenes_dir)
 
 
 def grade(grader: Grader, text: str, exercise: int) -> Report:
@@ -70,10 +55,7 @@ def failed(report: Report) -> set[str]:
 
 
 def test_no_test_here_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 def test_both_engines_satisfy_the_protocol() -> None:

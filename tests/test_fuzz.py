@@ -14,11 +14,9 @@ import json
 import re
 import tempfile
 from collections.abc import Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 import schemathesis
 from fastapi.testclient import TestClient
@@ -27,9 +25,7 @@ from hypothesis import strategies as st
 from schemathesis.config import SchemathesisConfig
 from schemathesis.python import asgi
 
-from conftest import REFERENCES, ROOT
-from grader.grading.job import GradeJob
-from grader.report.records import CheckResult, CompileResult, ExerciseResult, Report
+from conftest import REFERENCES, ROOT, FakePool
 from grader.service import ServiceSettings, create_app
 
 TOKEN = "fuzz-token"
@@ -46,35 +42,6 @@ FUZZ = settings(
         HealthCheck.data_too_large,
     ],
 )
-
-
-class FakePool:
-    """Answers every job with full marks at once (as tests/test_service.py's fake does)."""
-
-    def __init__(self) -> None:
-        self._threads = ThreadPoolExecutor(2)
-
-    def submit(self, job: GradeJob) -> Future[Any]:
-        return self._threads.submit(self._answer, job)
-
-    def result(self, job: GradeJob, future: Future[Any]) -> Report:
-        return future.result()
-
-    def _answer(self, job: GradeJob) -> Report:
-        numbers = job.exercises or (1, 2, 3, 4, 5, 6)
-        return Report(
-            score=10.0 * len(numbers),
-            max_score=10.0 * len(numbers),
-            status="graded",
-            compile=CompileResult(ok=True),
-            exercises=[
-                ExerciseResult(
-                    n, f"Exercise {n}", 10.0, 10.0, [CheckResult("c", "A check", 10, 10, True, "")]
-                )
-                for n in numbers
-            ],
-            images={f"ex{n}_student": np.full((4, 4, 3), 9, np.uint8) for n in numbers} if job.images else {},
-        )
 
 
 def fuzz_settings(data_dir: Path) -> ServiceSettings:

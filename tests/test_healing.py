@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
 from contextlib import suppress
@@ -19,39 +17,14 @@ from typing import Any
 import httpx
 import pytest
 from fastapi.testclient import TestClient
-from test_service_server import HANG, Server, free_port
+from test_service_server import HANG, Server, start_server
 
-from conftest import REFERENCES, ROOT
+from conftest import REFERENCES
 from grader import Settings
 from grader.service import ServiceSettings, create_app
 
 pytestmark = pytest.mark.slow
 SHADER = (REFERENCES / "ex1.vert").read_bytes()
-
-
-def launch(data_dir: Path, workers: int, **env: str) -> Server:
-    """`grader serve` on a free port, once /health answers (ok or degraded)."""
-    port = free_port()
-    environ = {**os.environ, "GRADER_DATA_DIR": str(data_dir), "GRADER_WORKERS": str(workers), **env}
-    with (data_dir / f"server-{port}.log").open("wb") as log:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "grader.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            cwd=ROOT,
-            env=environ,
-            stdout=subprocess.DEVNULL,
-            stderr=log,
-            start_new_session=True,
-        )
-    server = Server(process, f"http://127.0.0.1:{port}")
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and process.poll() is None:
-        try:
-            if httpx.get(f"{server.url}/health", timeout=1).status_code in (200, 503):
-                return server
-        except httpx.TransportError:
-            time.sleep(0.1)
-    server.stop(signal.SIGKILL)
-    raise RuntimeError("the service did not start in 30 s")
 
 
 def workers_of(server: Server) -> list[int]:
@@ -85,7 +58,9 @@ def ended_within(server: Server, seconds: float) -> float:
 
 
 def test_a_killed_idle_worker_is_replaced_and_sigterm_ends_the_service_with_a_job_in_flight(tmp_path):
-    server = launch(tmp_path, workers=2, GRADER_TIME_LIMIT="3", GRADER_KILL_GRACE="0.5")
+    server = start_server(
+        tmp_path, workers=2, GRADER_TIME_LIMIT="3", GRADER_KILL_GRACE="0.5", ready=(200, 503)
+    )
     try:
         assert grade(server.url, timeout=60).json()["status"] == "graded"
         idle = workers_of(server)
@@ -112,7 +87,7 @@ def test_a_killed_idle_worker_is_replaced_and_sigterm_ends_the_service_with_a_jo
 
 
 def test_a_service_whose_workers_cannot_start_answers_at_once_and_is_degraded(tmp_path):
-    server = launch(tmp_path, workers=2, GRADER_WORKER_MEMORY_MB="60")
+    server = start_server(tmp_path, workers=2, GRADER_WORKER_MEMORY_MB="60", ready=(200, 503))
     try:
         started = time.monotonic()
         answer = grade(server.url, timeout=30)
@@ -162,7 +137,7 @@ def client_at(address: str) -> httpx.Client:
 def test_one_client_past_its_share_gets_429_another_is_graded_and_a_job_whose_client_left_is_dropped(
     tmp_path,
 ):
-    server = launch(tmp_path, workers=2, GRADER_TIME_LIMIT="3")
+    server = start_server(tmp_path, workers=2, GRADER_TIME_LIMIT="3", ready=(200, 503))
     frozen: list[int] = []
     try:
         assert grade(server.url, timeout=60).json()["status"] == "graded"

@@ -7,6 +7,7 @@ A change meant to move grades re-saves them: `pytest tests/test_saved_reports.py
 
 from __future__ import annotations
 
+import difflib
 import gzip
 import json
 import re
@@ -85,6 +86,13 @@ def _class(grader: Any) -> Any:
     return json.loads(results_json(rows))
 
 
+def _diff(saved: Any, now: Any) -> str:
+    lines = difflib.unified_diff(
+        json.dumps(saved, indent=1).splitlines(), json.dumps(now, indent=1).splitlines(), lineterm=""
+    )
+    return "\n".join(list(lines)[:60])
+
+
 @pytest.mark.slow
 def test_reports_are_the_saved_ones(grader, request):
     now = {"reports": _reports(grader), "batch_examples": _class(grader)}
@@ -94,5 +102,7 @@ def test_reports_are_the_saved_ones(grader, request):
     saved["reports"] = {k: _clean(v) for k, v in saved["reports"].items()}
     assert sorted(now["reports"]) == sorted(saved["reports"])
     differ = [k for k in saved["reports"] if now["reports"][k] != saved["reports"][k]]
-    assert not differ, f"{len(differ)} reports changed, e.g. {differ[0]}"
+    assert not differ, f"{len(differ)} reports changed, e.g. {differ[0]}:\n" + _diff(
+        saved["reports"][differ[0]], now["reports"][differ[0]]
+    )
     assert now["batch_examples"] == saved["batch_examples"]

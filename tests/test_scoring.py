@@ -3,30 +3,17 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
-import moderngl
 import pytest
 
-from grader.engine.gl import GLContext
+from conftest import assert_no_gl
 from grader.grading.compare import IMAGE_PASS_FRACTION, PASS_FRACTION, partial_credit
 from grader.grading.exercises import Check, Exercise
 from grader.grading.scoring import exercise_result, total
 from grader.report.records import CheckResult, ExerciseResult
 
-
-@pytest.fixture(autouse=True, scope="module")
-def no_gl() -> Iterator[None]:
-    """Every test of this module runs without EGL: asking for a context is a failure."""
-
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise AssertionError("a scoring test asked for an OpenGL context")
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(GLContext, "__init__", refuse)
-        patch.setattr(moderngl, "create_standalone_context", refuse)
-        yield
+pytestmark = pytest.mark.usefixtures("no_gl")
 
 
 def check(name: str, points: float, kind: str = "capture") -> Check:
@@ -57,10 +44,7 @@ def result(name: str, score: float, points: float) -> CheckResult:
 
 
 def test_no_test_here_can_make_a_gl_context() -> None:
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        GLContext()
-    with pytest.raises(AssertionError, match="OpenGL context"):
-        moderngl.create_standalone_context()
+    assert_no_gl()
 
 
 def test_an_exercise_scores_the_sum_of_its_checks() -> None:

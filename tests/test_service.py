@@ -17,19 +17,17 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from conftest import REFERENCES, SHADERS, class_zip, reference
+from conftest import REFERENCES, SHADERS, FakePool, class_zip, reference
 from grader import Settings, decode_source
 from grader.grading.pool import GradeJob
-from grader.report.records import CheckResult, CompileResult, ExerciseResult, Report
+from grader.report.records import CompileResult, ExerciseResult, Report
 from grader.service import ServiceSettings, create_app
 from grader.service.errors import ServiceBusy
 from grader.service.forms import widget_from_form
@@ -38,42 +36,6 @@ from grader.service.state import Service as _Service
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 SHADER = (REFERENCES / "ex1.vert").read_bytes()
-
-
-class FakePool:
-    """Answers every job with full marks, after `gate` opens."""
-
-    def __init__(self, settings: Settings) -> None:
-        self.settings = settings
-        self.jobs: list[GradeJob] = []
-        self.gate = threading.Event()
-        self.gate.set()
-        self._threads = ThreadPoolExecutor(4)
-
-    def submit(self, job: GradeJob) -> Future[Any]:
-        self.jobs.append(job)
-        return self._threads.submit(self._answer, job)
-
-    def result(self, job: GradeJob, future: Future[Any]) -> Report:
-        return future.result()
-
-    def _answer(self, job: GradeJob) -> Report:
-        self.gate.wait(30)
-        numbers = job.exercises or (1, 2, 3, 4, 5, 6)
-        images = {f"ex{n}_{k}": np.full((4, 4, 3), 200, np.uint8) for n in numbers for k in ("student",)}
-        return Report(
-            score=10.0 * len(numbers),
-            max_score=10.0 * len(numbers),
-            status="graded",
-            compile=CompileResult(ok=True),
-            exercises=[
-                ExerciseResult(
-                    n, f"Exercise {n}", 10.0, 10.0, [CheckResult("c", "A check", 10, 10, True, "")]
-                )
-                for n in numbers
-            ],
-            images=images if job.images else {},
-        )
 
 
 @pytest.fixture

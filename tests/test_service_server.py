@@ -56,7 +56,8 @@ class Server:
                 self.process.wait(10)
 
 
-def start_server(data_dir: Path, workers: int, **env: str) -> Server:
+def start_server(data_dir: Path, workers: int, ready: tuple[int, ...] = (200,), **env: str) -> Server:
+    """`grader serve` on a free port, once /health answers one of `ready` (503: degraded)."""
     port = free_port()
     environ = {
         **os.environ,
@@ -81,7 +82,7 @@ def start_server(data_dir: Path, workers: int, **env: str) -> Server:
         if process.poll() is not None:
             raise RuntimeError(log.read_text())
         try:
-            if httpx.get(f"{server.url}/health", timeout=1).status_code == 200:
+            if httpx.get(f"{server.url}/health", timeout=1).status_code in ready:
                 return server
         except httpx.TransportError:
             time.sleep(0.1)
@@ -111,6 +112,24 @@ def browser_paths() -> tuple[str, str]:
     return chromium, driver
 
 
+def chromium_flags(profile: Path) -> list[str]:
+    """Headless, and quiet on a machine whose network is closed (no background connections)."""
+    quiet = (
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+    )
+    return [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        *quiet,
+        "--disable-sync",
+        f"--user-data-dir={profile}",
+    ]
+
+
 def test_a_student_uploads_a_shader_and_reads_the_scores_in_chromium(server, tmp_path):
     chromium, driver_path = browser_paths()
     from selenium import webdriver
@@ -121,17 +140,7 @@ def test_a_student_uploads_a_shader_and_reads_the_scores_in_chromium(server, tmp
 
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for flag in (
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        f"--user-data-dir={tmp_path / 'profile'}",
-    ):
+    for flag in chromium_flags(tmp_path / "profile"):
         options.add_argument(flag)
     shader = tmp_path / "ex2.vert"
     shader.write_bytes((ROOT / "examples" / "broken" / "ex2.vert").read_bytes())
@@ -273,17 +282,7 @@ def chromium_with(tmp_path: Path, name: str, *, javascript: bool) -> Any:
 
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for flag in (
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        f"--user-data-dir={tmp_path / name}",
-    ):
+    for flag in chromium_flags(tmp_path / name):
         options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     if not javascript:
