@@ -1,5 +1,6 @@
 # The grading service in a container: Debian slim, Mesa's EGL with llvmpipe (software GL, no GPU
-# needed), the grader installed by the same set-up script as the README's (scripts/setup.sh), and
+# needed), the grader installed by the same set-up script as the README's (scripts/setup.sh) with
+# the PostgreSQL driver (replicas share their batch jobs through PostgreSQL: docs/scaling.md), and
 # `grader serve` running as a non-root user.
 #
 #   docker build -t glsl-grader .
@@ -27,14 +28,15 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 
 WORKDIR /app
 # What the grader needs at run time (the same files as the Gradescope bundle's), then the
-# README's set-up: apt installs libegl1 libegl-mesa0 libgl1-mesa-dri, pip the package into .venv.
+# README's set-up: apt installs libegl1 libegl-mesa0 libgl1-mesa-dri, pip the package and the
+# PostgreSQL driver (psycopg) into .venv.
 COPY pyproject.toml setup.py README.md ./
 COPY scripts/setup.sh scripts/setup.sh
 COPY grader grader
 COPY scenes scenes
 COPY reference_shaders reference_shaders
 COPY examples examples
-RUN bash scripts/setup.sh --runtime \
+RUN bash scripts/setup.sh --runtime --postgres \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin grader \
     && mkdir -p /app/.cache /var/lib/grader \

@@ -1,6 +1,7 @@
 """Grading a class: a folder (or a zip) with one folder per student -> each student's work
 planned by the one discovery rule (`grader.submission.discover`) -> gradings, copies graded
-once -> one row per student. Used by `grader batch` and by the service's batch jobs.
+once -> one row per student, and with `ClassPages` the class's page and each student's.
+Used by `grader batch` and by the service's batch jobs.
 
 A student whose files are broken (empty, binary, too large, a bad widget.json, no shader) gets a
 row that says why; the rest of the class is graded all the same.
@@ -11,13 +12,16 @@ from __future__ import annotations
 import io
 import re
 import stat
+import time
 import zipfile
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
+from urllib.parse import quote
 
-from grader.errors import InvalidClass
+from grader.errors import InvalidClass, UsageError
 from grader.grading.exercises import Exercise
 from grader.grading.pool import Runner
 from grader.report.classes import StudentResult, student_result
@@ -53,6 +57,11 @@ class StudentWork:
     @property
     def problems(self) -> tuple[str, ...]:
         return self.plan.problems
+
+    @property
+    def sources(self) -> list[tuple[str, str]]:
+        """The texts of the shaders that could be read, by file name."""
+        return [(f.name, f.text) for f in self.plan.shaders if f.text is not None]
 
     def to_dict(self) -> dict[str, Any]:
         return {"student": self.student, "plan": self.plan.to_dict()}
@@ -176,14 +185,19 @@ def grade_class(
     *,
     seed: int | None = None,
     progress: Callable[[int], None] | None = None,
+    pages: ClassPages | None = None,
 ) -> list[StudentResult]:
     """Grades every student's files in the runner, copies once; `progress(n)` is called as n
-    more files finish."""
+    more files finish. With `pages`, each student's page is written, with pictures, as soon as
+    they are graded."""
     table = exercise_table(runner.settings)
     results: list[StudentResult | None] = [None] * len(students)
     grading = ClassGrading(runner)
-    for i, work in enumerate(students):
-        grading.add(prepare_work(work, table, seed), _store(results, i, work.student, sorted(table)))
+    prepared = [prepare_work(work, table, seed, images=pages is not None) for work in students]
+    waiting = Counter(job.key for p in prepared for job in p.jobs if job is not None)
+    for i, (work, ready) in enumerate(zip(students, prepared, strict=True)):
+        paging = None if pages is None else (pages, ready, waiting)
+        grading.add(ready, _store(results, i, work.student, sorted(table), paging))
     while grading.pending:
         delivered = grading.wait()
         if progress is not None:
@@ -191,15 +205,86 @@ def grade_class(
     return [r for r in results if r is not None]
 
 
-def prepare_work(work: StudentWork, table: dict[int, Exercise], seed: int | None) -> Prepared:
+def prepare_work(
+    work: StudentWork, table: dict[int, Exercise], seed: int | None, *, images: bool = False
+) -> Prepared:
     """A student's gradings, as the submission path prepares them."""
-    return prepare_plan(work.plan, table, seed=seed)
+    return prepare_plan(work.plan, table, seed=seed, images=images)
 
 
 def _store(
-    results: list[StudentResult | None], index: int, student: str, exercises: list[int]
+    results: list[StudentResult | None],
+    index: int,
+    student: str,
+    exercises: list[int],
+    paging: tuple[ClassPages, Prepared, Counter[Any]] | None,
 ) -> Callable[[SubmissionReport], None]:
     def done(report: SubmissionReport) -> None:
-        results[index] = student_result(student, report, exercises)
+        results[index] = row = student_result(student, report, exercises)
+        if paging is not None:
+            pages, prepared, waiting = paging
+            pages.student(index, row, report)
+            # A class's reports are kept until it is done (copies are graded once): the pictures
+            # (~3.5 MB a student) go once no other student waits for the same grading.
+            for shader, job in zip(report.shaders, prepared.jobs, strict=True):
+                if job is not None:
+                    waiting[job.key] -= 1
+                    if not waiting[job.key]:
+                        shader.report.images.clear()
 
     return done
+
+
+class ClassPages:
+    """The teacher's pages of a class, as files: the class's page at `path` (`class.html`) and
+    each student's page, with their pictures, in the folder beside it (`class-students/`).
+    Links between them are relative, so the two travel together; each page stands alone.
+    (The pages' modules are imported here, not at the top: Jinja costs ~30 ms at every start.)"""
+
+    def __init__(
+        self, path: Path, class_folder: Path, students: Sequence[StudentWork], settings: Settings
+    ) -> None:
+        """Raises UsageError where the pages cannot go (before anything is graded)."""
+        from grader.report.classview import copies
+
+        self.path = path
+        self.folder = path.with_name(f"{path.stem}-students")
+        if not path.parent.is_dir():
+            raise UsageError(f"cannot write the report: {path.parent} is not a folder")
+        if class_folder.resolve() in (self.folder.resolve(), *self.folder.resolve().parents):
+            raise UsageError("write the report outside the class folder, where it would be read as a student")
+        self.folder.mkdir(exist_ok=True)
+        self.students = list(students)
+        self.titles = {n: e.title for n, e in exercise_table(settings).items()}
+        self.heading = f"Class report: {class_folder.resolve().name}"
+        self.seed = settings.seed
+        self._groups = copies([s.student for s in students], {s.student: s.sources for s in students})
+        width = max(3, len(str(len(students))))
+        self._files = [f"{i + 1:0{width}d}-{_file_safe(s.student)}.html" for i, s in enumerate(students)]
+        self._pictures: dict[bytes, str] = {}
+
+    def link(self, index: int) -> str:
+        """Row `index`'s page, relative to the class's page."""
+        return quote(f"{self.folder.name}/{self._files[index]}")
+
+    def student(self, index: int, row: StudentResult, report: SubmissionReport) -> None:
+        from grader.report.classpage import picture_urls, student_page
+
+        pictures = {s.name: picture_urls(s.report.images, self._pictures) for s in report.shaders}
+        groups = tuple(g.name for g in self._groups if index in g.students)
+        page = student_page(row, pictures, back=quote(f"../{self.path.name}"), groups=groups)
+        (self.folder / self._files[index]).write_text(page, encoding="utf-8")
+
+    def finish(self, results: Sequence[StudentResult]) -> None:
+        """Writes the class's page, once every student is graded."""
+        from grader.report.classpage import class_page
+        from grader.report.classview import class_view
+
+        view = class_view(results, self.titles, {s.student: s.sources for s in self.students})
+        facts = (f"Graded {time.strftime('%Y-%m-%d %H:%M')} with seed {self.seed}.",)
+        self.path.write_text(class_page(view, self.link, heading=self.heading, facts=facts), encoding="utf-8")
+
+
+def _file_safe(name: str) -> str:
+    """A student's folder name as a file name that needs no quoting (the number makes it unique)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_")[:40] or "student"

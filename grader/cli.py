@@ -250,6 +250,12 @@ def exercises(exercises: tuple[int, ...]) -> None:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Also write every student's reports as JSON here.",
 )
+@click.option(
+    "--report",
+    "report_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the class's page here (HTML), with each student's page in a folder beside it.",
+)
 @click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: one per core).")
 @_seed
 @_model
@@ -258,6 +264,7 @@ def batch(
     folder: Path,
     out: Path,
     json_out: Path | None,
+    report_out: Path | None,
     jobs: int | None,
     seed: int | None,
     model: Path | None,
@@ -265,13 +272,14 @@ def batch(
 ) -> None:
     """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
     for all six, and widget.json)."""
-    from grader.batch import discover_class, grade_class
+    from grader.batch import ClassPages, discover_class, grade_class
     from grader.report.classes import results_csv, results_json
     from grader.submit import exercise_table
 
     settings = _settings(seed, model, time_limit)
     try:
         students = discover_class(folder, settings)
+        pages = None if report_out is None else ClassPages(report_out, folder, students, settings)
     except UsageError as exc:
         raise _Usage(str(exc)) from None
     files = sum(len(s.files) for s in students)
@@ -279,10 +287,12 @@ def batch(
         tqdm(total=files, unit="shader", disable=not sys.stderr.isatty(), file=sys.stderr) as bar,
         WorkerPool(settings, jobs=jobs) as pool,
     ):
-        results = grade_class(students, pool, seed=seed, progress=bar.update)
+        results = grade_class(students, pool, seed=seed, progress=bar.update, pages=pages)
     out.write_text(results_csv(results, sorted(exercise_table(settings))), encoding="utf-8")
     if json_out is not None:
         json_out.write_text(results_json(results) + "\n", encoding="utf-8")
+    if pages is not None:
+        pages.finish(results)
 
 
 @main.command()

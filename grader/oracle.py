@@ -1,6 +1,7 @@
 """The independent reference model: the lab's lighting formula in float64 numpy.
 
-It is fed the same scene data as the GL programs and keeps the ambient, diffuse and specular
+It is fed the same scene data as the GL programs (its matrices worked out here from the scene's
+numbers, not taken from the code that feeds GL) and keeps the ambient, diffuse and specular
 terms apart, so that each check can look where its subject matters, and it measures how much each
 sample's colour moves under tiny perturbations of its inputs, so that each sample gets the slack
 it needs (or is left out when it sits on a branch of the formula).
@@ -13,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from grader.engine.scene import HostState, Scene, mat_to_numpy
+from grader.engine.scene import HostState, Scene
 
 if TYPE_CHECKING:  # _compare imports this module
     from grader.grading.compare import Selection
@@ -136,13 +137,67 @@ def phong_terms(
     return ambient, diffuse, specular
 
 
+def _rotation(degrees: float, axis: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+    """The 4x4 rotation by `degrees` about `axis` (right-handed, as glm.rotate), by Rodrigues."""
+    x, y, z = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    out = np.eye(4)
+    out[:3, :3] = np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    return out
+
+
+def _translation(offset: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, 3] = offset
+    return out
+
+
+def view_matrix(radius: float, angle_x: float, angle_y: float) -> np.ndarray:
+    """The skeleton's camera: translate(0, 0, -2R) * rotate(angle_x, X) * rotate(-angle_y, Y)."""
+    return (
+        _translation(np.array([0.0, 0.0, -2.0 * radius]))
+        @ _rotation(angle_x, (1.0, 0.0, 0.0))
+        @ _rotation(-angle_y, (0.0, 1.0, 0.0))
+    )
+
+
+def proj_matrix(fov_degrees: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL's perspective projection (gluPerspective, glm.perspective)."""
+    f = 1.0 / np.tan(np.radians(fov_degrees) / 2.0)
+    out = np.zeros((4, 4))
+    out[0, 0], out[1, 1] = f / aspect, f
+    out[2, 2], out[2, 3] = (far + near) / (near - far), 2.0 * far * near / (near - far)
+    out[3, 2] = -1.0
+    return out
+
+
+def model_matrix(positions: np.ndarray, state: HostState, obj: str) -> np.ndarray:
+    """TG: the floor and the wall stay put; the figure is scaled to 2 units tall about its
+    bounding box's centre, then scaled and rotated as the state's variant says."""
+    if obj != "figure":
+        return np.eye(4)
+    low, high = positions.min(axis=0).astype(np.float64), positions.max(axis=0).astype(np.float64)
+    base = np.diag([*[2.0 / (high[1] - low[1])] * 3, 1.0]) @ _translation(-(low + high) / 2.0)
+    extra = np.diag([*state.model_scale, 1.0])
+    if state.model_rotation is not None:
+        extra = _rotation(*state.model_rotation) @ extra
+    return extra @ base
+
+
+def camera(scene: Scene, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """view, TG and proj of one draw, worked out here from the scene's numbers (not from the
+    code that feeds GL, so that the two check each other)."""
+    view = view_matrix(scene.radius, state.angle_x, state.angle_y)
+    proj = proj_matrix(scene.fov_degrees, scene.aspect, scene.radius, 3.0 * scene.radius)
+    return view, model_matrix(scene.figure.positions, state, obj), proj
+
+
 def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
     """The reference lighting of `obj` (figure, floor, wall or the room they make) in `state`,
     in float64."""
     arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj, distinct=True).items()}
-    view = mat_to_numpy(state.view(scene))
-    tg = mat_to_numpy(state.tg(scene, obj))
-    proj = mat_to_numpy(scene.proj())
+    view, tg, proj = camera(scene, state, obj)
     model_view = view @ tg
     vertices = np.c_[arrays["vertex"], np.ones(len(arrays["vertex"]))]
     vert_sco = vertices @ model_view.T
@@ -188,11 +243,15 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
     # Where GLSL leaves the formula undefined (a zero-length normal, the light on the vertex, a
     # singular model matrix) there is nothing to judge: such samples are left out.
     scale = 1.0 + _length(vert_sco[:, :3])
+    # And where a shader without the matshin == 0 guard meets pow(0, 0) (dot(R, V) clamped to
+    # 0 with max()), which drivers evaluate as they like: judging there would grade by luck.
+    pow_zero_zero = (shin == 0) & (arrays["matspec"].max(axis=1) > 0) & (_dot(n, l) >= 0) & (rdv <= 0)
     undefined = (
         (_length(transformed) < 1e-12)
         | (_length(to_light) < 1e-5 * scale)
         | (abs(det) < 1e-12)
         | ~np.isfinite(color).all(axis=1)
+        | pow_zero_zero
     )
     sensitivity[undefined] = np.inf
     return Lighting(

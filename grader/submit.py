@@ -96,13 +96,22 @@ def prepare_plan(
     seed: int | None = None,
     images: bool = False,
 ) -> Prepared:
-    """The gradings of a plan already made (a class's students, a stored batch job)."""
+    """The gradings of a plan already made (a class's students, a stored batch job). A shader
+    of a Qt project is graded with its project's widget values; `widget` replaces them all."""
     if widget is not None:
-        found = replace(found, widget=widget.to_json(), widget_name=None if found.single else widget_name)
+        shaders = tuple(replace(s, widget=None, origin={}) for s in found.shaders)
+        name = None if found.single else widget_name
+        found = replace(found, shaders=shaders, widget=widget.to_json(), widget_name=name)
     jobs = tuple(
         None
         if s.text is None
-        else GradeJob(Source(s.text, s.name), s.exercises, dict(found.widget), seed, images)
+        else GradeJob(
+            Source(s.text, s.name),
+            s.exercises,
+            dict(found.widget if s.widget is None else s.widget),
+            seed,
+            images,
+        )
         for s in found.shaders
     )
     return Prepared(found, jobs, table)

@@ -19,8 +19,10 @@ import numpy as np
 
 from grader import Grader, Settings, decode_source, parse_widget
 from grader.engine.scene import OBJECTS
+from grader.explain.knobs import KNOBS
 from grader.grading.compare import UNSTABLE
 from grader.oracle import branch_slack
+from grader.selfcheck.bench import diagnosis_share, load_cases
 from grader.selfcheck.mutants import CORRECT_WIDGET, run_mutants
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -109,7 +111,7 @@ def naming(grader: Grader) -> tuple[list[str], str]:
                 ]
             else:
                 named = [exercise.mistake.id, *exercise.mistake.alternatives] if exercise.mistake else ["-"]
-            hit = entry["mistake"] in named
+            hit = bool({entry["mistake"], *entry.get("also_accept", ())} & set(named))
             right += hit
             total += 1
             rows.append(
@@ -119,6 +121,29 @@ def naming(grader: Grader) -> tuple[list[str], str]:
     return rows, f"{right} of {total} ({100 * right / total:.0f}%)"
 
 
+def knob_table(grader: Grader) -> list[str]:
+    """Each knob of the diagnosis' model: what it changes, whether a value is fitted, and what it
+    costs in each exercise (the owning check of its concept, from the exercise files)."""
+    numbers = sorted(grader.exercises)
+    rows = [
+        "| mistake | model | fitted | concept | " + " | ".join(f"ex{n}" for n in numbers) + " |",
+        "|---|---|---|---|" + "---|" * len(numbers),
+    ]
+    for knob in KNOBS:
+        changes = ", ".join(f"{k}={v}" for k, v in knob.changes.items()) or "-"
+        costs = []
+        for number in numbers:
+            owner = grader.exercises[number].owner(knob.concept)
+            if not knob.priced:
+                costs.append("checks as they are")
+            else:
+                costs.append(f"{owner.name} {owner.points:g}" if owner else "not named")
+        rows.append(
+            f"| {knob.id} | {changes} | {knob.fitted or '-'} | {knob.concept} | " + " | ".join(costs) + " |"
+        )
+    return rows
+
+
 def main() -> None:
     started = time.perf_counter()
     with Grader(Settings(time_limit_s=4.0)) as grader:
@@ -126,6 +151,9 @@ def main() -> None:
         unstable = left_out(grader)
         mutants = mutation(grader)
         named_rows, named = naming(grader)
+        knobs = knob_table(grader)
+        grader.warm()
+        share = diagnosis_share(grader, load_cases())
         driver = grader.gl.info
     text = f"""# Accuracy
 
@@ -167,7 +195,32 @@ its sensitivity. On the lab's scene:
 The stress tests (`tests/test_stress.py`: random scenes, scales 1e-3 to 1e3, shininess 0 to 10,000,
 grazing lights, a light on a vertex, zero-length normals) are where samples get left out.
 
-## Mistakes named
+## Mistakes named, and what they cost
+
+A mistake is named only when the lighting model of `grader/explain/model.py` with its knob turned
+(its value fitted from the student's outputs where it has one, by least squares from a few
+starts) reproduces **every** captured sample of every variant drawn for the exercise, the ones
+the student got right included, within the checks' own tolerance and pass fraction. Knobs are
+tried one at a time in the order below (simplest first, so the name does not depend on the seed),
+then in pairs; the first that explains is the name. When none does, the report names nothing and
+grading is as the checks say. An explained mistake costs the points of the check that owns its
+concept (`owns` in `scenes/exercises/exN.toml`) and no other: the other checks are judged against
+the explaining model, which reproduces them. Knobs that mean the work is missing (no specular
+term, the untouched skeleton) name the mistake and leave every check's verdict as it is.
+
+{chr(10).join(knobs)}
+
+`tests/test_explain.py` grades a shader of our own for every knob (and pairs, and shaders no knob
+explains) through GL; `tests/test_diagnosis.py` does the same on the numpy fake engine.
+
+What the diagnosis costs, measured here on a warm grader (the same row as `grader bench`): the
+time spent naming the mistake over the rest of a failing grading's, for each corpus shader that
+loses points, graded on the exercises it is written for: median
++{share["diagnosis_share_own_median"]:.0%}, worst +{share["diagnosis_share_own_max"]:.0%}; graded on
+all six exercises (most far off on the others, where the search goes through pairs and fits
+before it says nothing explains them): median +{share["diagnosis_share_all_six_median"]:.0%}, worst
++{share["diagnosis_share_all_six_max"]:.0%}. A worker's first failing grading of an exercise also
+stacks the scene data of its draws (~25 ms, once per process).
 
 On the corpus of student-like shaders with one mistake each (`scenes/corpus/corpus.toml`), the
 name the grader gives is the right one **{named}** of the time. A compile error counts as named

@@ -1,16 +1,29 @@
 #!/usr/bin/env bash
 # Sets up what the grader needs, and is quick when it is already there:
 #   - Mesa's EGL with llvmpipe (Debian packages), installed with apt-get where missing;
-#   - a virtual environment at .venv with the package and its test tools (with --runtime, the
-#     package alone: what a container or a Gradescope image runs).
-# Usage: scripts/setup.sh [--runtime] [extra apt packages...]
+#   - a virtual environment at .venv with the package and its test tools, the PostgreSQL driver
+#     among them (with --runtime, the package alone: what a container or a Gradescope image
+#     runs; --runtime --postgres, the package and the driver, for a job store on PostgreSQL).
+# Usage: scripts/setup.sh [--runtime] [--postgres] [extra apt packages...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-kind="test"
-if [ "${1:-}" = "--runtime" ]; then
-    kind="runtime"
+runtime=false
+postgres=false
+while (($#)); do
+    case "$1" in
+        --runtime) runtime=true ;;
+        --postgres) postgres=true ;;
+        *) break ;;
+    esac
     shift
+done
+if ! $runtime; then
+    kind="test" extras="[test,postgres]"
+elif $postgres; then
+    kind="postgres" extras="[postgres]"
+else
+    kind="runtime" extras=""
 fi
 packages=(libegl1 libegl-mesa0 libgl1-mesa-dri "$@")
 python3 -c 'import ensurepip, venv' 2>/dev/null || packages+=(python3-venv python3-pip)
@@ -30,11 +43,18 @@ fi
 stamp=".venv/.grader-installed"
 wanted="$(sha256sum pyproject.toml | cut -d' ' -f1)"
 have="$(cat "$stamp" 2>/dev/null || true)"
-# An install with the test tools has all that the runtime needs.
-if [ "$have" != "$wanted test" ] && [ "$have" != "$wanted $kind" ]; then
+# The installs that have all this one needs: the test tools' has the driver and the runtime.
+case "$kind" in
+    test) enough=(test) ;;
+    postgres) enough=(test postgres) ;;
+    runtime) enough=(test postgres runtime) ;;
+esac
+installed=false
+for k in "${enough[@]}"; do
+    [ "$have" = "$wanted $k" ] && installed=true
+done
+if ! $installed; then
     echo "setup: installing the package into .venv ($kind)" >&2
-    extras=""
-    [ "$kind" = "runtime" ] || extras="[test]"
     .venv/bin/python -m pip install -q --disable-pip-version-check -e ".$extras"
     echo "$wanted $kind" > "$stamp"
 fi

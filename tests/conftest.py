@@ -22,7 +22,6 @@ from grader import Grader, Report, Settings, Widget, decode_source, parse_widget
 from grader.engine.scene import OBJECTS, Scene
 from grader.grading.exercises import Exercise, load_exercises
 from grader.grading.job import GradeJob
-from grader.grading.mistakes import load_mistakes
 from grader.grading.reference import ReferenceSide
 from grader.report.records import CheckResult, CompileResult, ExerciseResult
 
@@ -160,8 +159,7 @@ def ex2(exercises: dict[int, Exercise]) -> Exercise:
 def warm_reference(settings: Settings, scene: Scene, engine: Any, exercise: Exercise) -> ReferenceSide:
     """A reference side on `engine` with `exercise`'s outputs and lighting computed up front (as a
     worker's warm-up does), rather than in whichever test comes first."""
-    mistakes = load_mistakes(settings.scenes_dir, settings.reference_dir)
-    side = ReferenceSide(settings, scene, mistakes, lambda: engine)
+    side = ReferenceSide(settings, scene, lambda: engine)
     for state in side.states(exercise, Widget(), settings.seed):
         for obj in OBJECTS:
             side.outputs(exercise.reference_source, state, obj)
@@ -204,3 +202,115 @@ class FakePool:
             ],
             images=images if job.images else {},
         )
+
+
+# ---- PostgreSQL for the job store's tests ------------------------------------------------------
+# The job store is tested on a real server that the session starts itself (Debian's package,
+# which scripts/test installs). Where it cannot start, its tests fail: they are never skipped.
+
+
+def free_loopback_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def _postgres_programs() -> Path:
+    """The folder of PostgreSQL's server programs: initdb's on PATH, or Debian's newest
+    /usr/lib/postgresql/N/bin (which is not on PATH)."""
+    import shutil
+
+    found = shutil.which("initdb")
+    if found is not None:
+        return Path(found).resolve().parent  # a link on PATH: postgres is beside its target
+    installed = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"), key=lambda p: int(p.parts[-3]))
+    if not installed:
+        pytest.fail("PostgreSQL's server is not installed: bash scripts/test installs Debian's postgresql")
+    return installed[-1].parent
+
+
+@dataclass(frozen=True)
+class PostgresServer:
+    """A running PostgreSQL server on 127.0.0.1 whose superuser `grader` needs no password."""
+
+    port: int
+
+    def url(self, database: str) -> str:
+        return f"postgresql+psycopg://grader@127.0.0.1:{self.port}/{database}"
+
+    def execute(self, statement: str, database: str = "postgres") -> None:
+        import psycopg
+
+        with psycopg.connect(f"host=127.0.0.1 port={self.port} user=grader dbname={database}") as db:
+            db.autocommit = True  # CREATE and DROP DATABASE run outside a transaction
+            db.execute(statement)
+
+
+@pytest.fixture(scope="session")
+def postgres_server() -> Iterator[PostgresServer]:
+    """A server of the session's own: initdb in a temporary folder and the server on a free
+    loopback port, without durability (a test database is thrown away). Run by an unprivileged
+    account when the tests run as root, since initdb refuses root: Debian's `postgres`, or
+    `nobody` where there is none."""
+    import os
+    import pwd
+    import shutil
+    import signal
+    import subprocess
+    import tempfile
+    import time
+
+    import psycopg
+
+    programs = _postgres_programs()
+    folder = Path(tempfile.mkdtemp(prefix="grader-postgres-"))
+    account: dict[str, Any] = {}
+    if os.geteuid() == 0:
+        names = {entry.pw_name: entry for entry in pwd.getpwall()}
+        user = names.get("postgres") or names["nobody"]
+        os.chown(folder, user.pw_uid, user.pw_gid)
+        account = {"user": user.pw_uid, "group": user.pw_gid, "extra_groups": []}
+    data = folder / "data"
+    initdb = [str(programs / "initdb"), "-D", str(data), "-U", "grader", "-A", "trust", "-E", "UTF8"]
+    made = subprocess.run(
+        [*initdb, "--locale=C", "--no-sync"], cwd=folder, capture_output=True, text=True, **account
+    )
+    if made.returncode != 0:
+        shutil.rmtree(folder)
+        pytest.fail(f"initdb failed:\n{made.stdout}{made.stderr}")
+    port = free_loopback_port()
+    settings = ("listen_addresses=127.0.0.1", "unix_socket_directories=", "fsync=off", "full_page_writes=off")
+    command = [str(programs / "postgres"), "-D", str(data), "-p", str(port)]
+    command += [part for setting in settings for part in ("-c", setting)]
+    log = folder / "server.log"
+    with log.open("wb") as output:  # the server keeps its own copy of the descriptor
+        process = subprocess.Popen(command, cwd=folder, stdout=output, stderr=subprocess.STDOUT, **account)
+    server = PostgresServer(port)
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            server.execute("SELECT 1")
+            break
+        except psycopg.OperationalError:
+            if process.poll() is not None or time.monotonic() > deadline:
+                process.kill()
+                pytest.fail(f"PostgreSQL did not start:\n{log.read_text(errors='replace')}")
+            time.sleep(0.1)
+    yield server
+    process.send_signal(signal.SIGINT)  # a fast shutdown: the sessions still open are ended
+    process.wait(30)
+    shutil.rmtree(folder)
+
+
+@pytest.fixture
+def postgres_url(postgres_server: PostgresServer) -> Iterator[str]:
+    """The SQLAlchemy URL of a new, empty database on the session's server, dropped after the test."""
+    import uuid
+
+    name = f"test_{uuid.uuid4().hex[:16]}"
+    postgres_server.execute(f'CREATE DATABASE "{name}"')
+    yield postgres_server.url(name)
+    postgres_server.execute(f'DROP DATABASE "{name}" WITH (FORCE)')

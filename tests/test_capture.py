@@ -75,7 +75,7 @@ class Counting:
 
 
 def side(scene: Scene, engine: Any, settings: Settings = SETTINGS) -> ReferenceSide:
-    return ReferenceSide(settings, scene, (), lambda: engine)
+    return ReferenceSide(settings, scene, lambda: engine)
 
 
 def run_of(
@@ -83,7 +83,9 @@ def run_of(
 ):
     program = engine.compile(source)
     lights = find_light_uniforms(program.interface, scene)
-    return StudentRun(program, lights, space, captures or Captures(keep_images=False))
+    # The draws counted here are the captures'; the one whole draw of Patricio a submission
+    # makes to compare a vertex's copies is counted in test_each_draw_is_captured_once_and_shared.
+    return StudentRun(program, lights, space, captures or Captures(keep_images=False, copies_checked=True))
 
 
 def base(scene: Scene, **changes: Any) -> HostState:
@@ -99,11 +101,16 @@ def test_each_draw_is_captured_once_and_shared(scene) -> None:
     (its label, the room's material for Patricio, Patricio's materials for the room) shares it."""
     engine = Counting(FakeEngine(64))
     ref = side(scene, engine)
-    run = run_of(engine, scene, "fake: ex2")
+    run = run_of(engine, scene, "fake: ex2", captures=Captures(keep_images=False))
     state = base(scene)
     outputs = {obj: student_outputs(ref, run, state, obj, FOREVER) for obj in ("figure", "floor", "wall")}
     samples = len(scene.samples("figure").rows)
-    assert engine.drawn == [("fake: ex2", samples), ("fake: ex2", 12)]
+    # The submission's first draw of Patricio is drawn whole too (it tells whether copies shade alike).
+    assert engine.drawn == [
+        ("fake: ex2", samples),
+        ("fake: ex2", scene.figure.vertex_count),
+        ("fake: ex2", 12),
+    ]
     assert outputs["figure"][0].shape == (samples, 3) and outputs["figure"][1].shape == (samples, 4)
     assert [len(outputs[o][0]) for o in ("floor", "wall")] == [
         len(scene.floor_positions),
@@ -117,10 +124,10 @@ def test_each_draw_is_captured_once_and_shared(scene) -> None:
         student_outputs(ref, run, state, obj, FOREVER)
     student_outputs(ref, run, same_figure, "figure", FOREVER)
     student_outputs(ref, run, same_room, "wall", FOREVER)
-    assert len(engine.drawn) == 2
+    assert len(engine.drawn) == 3
     room = student_outputs(ref, run, same_figure, "floor", FOREVER)  # another material: drawn again
     student_outputs(ref, run, same_room, "figure", FOREVER)  # another shininess: drawn again
-    assert engine.drawn[2:] == [("fake: ex2", 12), ("fake: ex2", samples)]
+    assert engine.drawn[3:] == [("fake: ex2", 12), ("fake: ex2", samples)]
     assert not np.array_equal(room[0], outputs["floor"][0])
 
 
@@ -129,7 +136,7 @@ def test_the_light_space_is_a_draw_of_its_own_only_where_the_light_is_a_uniform(
     ref = side(scene, engine)
     state = base(scene, angle_y=40.0)
     for source, draws in (("fake: ex2", 1), ("fake: ex5", 2)):
-        shared = Captures(keep_images=False)
+        shared = Captures(keep_images=False, copies_checked=True)
         sca = student_outputs(ref, run_of(engine, scene, source, "SCA", shared), state, "figure", FOREVER)
         sco = student_outputs(ref, run_of(engine, scene, source, "SCO", shared), state, "figure", FOREVER)
         assert [s for s, _ in engine.drawn].count(source) == draws
@@ -228,8 +235,8 @@ def test_the_first_draw_slowed_by_the_drivers_compile_is_tried_again(scene, cloc
     assert len(engine.drawn) == 3 and run.captures.fastest_figure_s == pytest.approx(0.002)
 
 
-def test_a_later_slow_draw_stops_at_once_even_without_the_references_time(scene, clock) -> None:
-    engine = Counting(FakeEngine(64), clock, [(0.001, 0.001), (0.3, 0.3)])
+def test_a_later_slow_draw_is_tried_again_and_stops_without_the_references_time(scene, clock) -> None:
+    engine = Counting(FakeEngine(64), clock, [(0.001, 0.001), (0.3, 0.3), (0.3, 0.3)])
     ref = side(scene, engine)
     assert ref.fastest_figure_s == FOREVER  # the reference has drawn nothing
     run = run_of(engine, scene, "fake: ex2")
@@ -238,7 +245,16 @@ def test_a_later_slow_draw_stops_at_once_even_without_the_references_time(scene,
         GradingTimeout, match=r"took 0\.30 s, where the reference takes well under a millisecond"
     ):
         student_outputs(ref, run, base(scene), "floor", FOREVER)
-    assert len(engine.drawn) == 2  # not the program's first draw: no second try
+    assert len(engine.drawn) == 3  # slow twice: a loop, not the driver compiling a new variant
+
+
+def test_a_later_draw_slowed_once_by_the_driver_goes_on(scene, clock) -> None:
+    engine = Counting(FakeEngine(64), clock, [(0.001, 0.001), (0.3, 0.3), (0.001, 0.001)])
+    ref = side(scene, engine)
+    run = run_of(engine, scene, "fake: ex2")
+    student_outputs(ref, run, base(scene), "figure", FOREVER)
+    student_outputs(ref, run, base(scene), "floor", FOREVER)
+    assert len(engine.drawn) == 3 and len(run.captures.outputs) == 2
 
 
 def test_a_draw_held_up_by_the_machine_does_not_stop_the_grading(scene, clock) -> None:

@@ -103,7 +103,7 @@ def test_a_capture_check_passes_on_the_reference(ref, engine, scene, ex2, states
         ("specular", "specular=off", {"specular", "highlight_moves"}),
         ("guards", "specular_guard=off", {"guards"}),
         ("normals", "normal=model_view", {"normals"}),
-        ("ambient", "ambient=off", {"ambient"}),
+        ("ambient", "ambient=off", {"ambient", "light_position"}),
     ],
 )
 def test_a_capture_check_fails_with_at_most_half_on_a_variant_that_breaks_its_subject(
@@ -173,8 +173,8 @@ def test_the_worst_sample_is_the_example_with_its_values(ref, engine, scene, ex2
 
 
 def test_a_colour_check_shows_the_reference_and_the_students_colour(ref, engine, scene, ex2, states) -> None:
-    """Ambient missing, judged where the light does not reach: there the reference's colour is
-    llumAmbient * matamb and the student's black; the example is the largest error."""
+    """Ambient missing, judged with ambient on Patricio: the example is the largest error, with
+    the reference's colour and the student's."""
     check = named(ex2, "ambient")
     run = student(engine, scene, "fake: ex2 ambient=off")
     result, _ = capture_check(ref, ex2, check, states, run, FOREVER)
@@ -185,13 +185,14 @@ def test_a_colour_check_shows_the_reference_and_the_students_colour(ref, engine,
     sample = int(np.flatnonzero(rows == worst["vertex"])[0]) if obj == "figure" else worst["vertex"]
     found = differences(ref, ex2, run, state, obj, FOREVER)
     assert np.allclose(worst["expected"], found.reference[0][sample]) and max(worst["expected"]) > 0
-    assert np.allclose(worst["got"], found.student[0][sample]) and worst["got"] == [0.0, 0.0, 0.0]
-    assert f"expected {vector(found.reference[0][sample])}, got (0.000, 0.000, 0.000)." in result.message
+    assert np.allclose(worst["got"], found.student[0][sample]) and max(worst["got"]) < max(worst["expected"])
+    got = vector(found.student[0][sample])
+    assert f"expected {vector(found.reference[0][sample])}, got {got}." in result.message
     largest = max(
         float(differences(ref, ex2, run, s, o, FOREVER).color_error[index].max())
         for s, o, _, index in run.failed_samples
     )
-    assert np.isclose(max(worst["expected"]), largest, rtol=1e-6)
+    assert np.isclose(float(np.abs(np.subtract(worst["expected"], worst["got"])).max()), largest, rtol=1e-5)
 
 
 def test_run_checks_grades_every_check_in_order(ref, engine, scene, ex2, states) -> None:
@@ -249,7 +250,7 @@ def test_run_checks_skips_the_image_checks_when_the_settings_turn_them_off(
     assert {c.kind for c in exercise.checks} == {"image", "floor_wall_material"}
     widget = parse_widget({"floor_wall_material": BLUE_SPEC})
     states = ref.states(exercise, widget, SETTINGS.seed)
-    off = ReferenceSide(replace(SETTINGS, image_checks=False), scene, ref.mistakes, lambda: engine)
+    off = ReferenceSide(replace(SETTINGS, image_checks=False), scene, lambda: engine)
     results = {}
     for side in (ref, off):
         run = student(engine, scene, exercise.reference_source, keep_images=True)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import pytest
 
 from conftest import assert_no_gl, grade_text, reference, refusing_gl
-from grader.engine.host import LightUniforms
+from grader.engine.host import find_light_uniforms
 from grader.engine.protocol import Interface, ShaderBuildError
 from grader.engine.scene import ShaderNames
 from grader.grading.compile import explain_build_error, interface_findings, set_uniforms
@@ -199,11 +199,11 @@ def test_each_uniform_the_program_does_not_set_is_found_by_name() -> None:
 # Which uniforms the program sets.
 
 
-def test_set_uniforms_are_the_matrices_and_the_light_by_name_and_type() -> None:
+def test_set_uniforms_are_the_matrices_and_the_light_by_name_and_type(scene) -> None:
     uniforms = {**MATRICES, "NormalMatrix": 9, "posFocus": 3, "colFocus": 4, "llumAmbient": 3, "brillo": 1}
     program = Program(interface({"vertex": 3}, uniforms))
-    lights = LightUniforms(position="posFocus", color="colFocus", ambient="llumAmbient")
-    assert set_uniforms(program, NAMES, lights) == {
+    lights = find_light_uniforms(program.interface, scene)
+    assert set_uniforms(program, lights) == {
         "proj",
         "view",
         "TG",
@@ -212,20 +212,20 @@ def test_set_uniforms_are_the_matrices_and_the_light_by_name_and_type() -> None:
         "colFocus",
         "llumAmbient",
     }
-    # A light the program does not hold as one (the ambient a constant) is not set.
-    assert "llumAmbient" not in set_uniforms(program, NAMES, LightUniforms("posFocus", "colFocus", None))
+    # A uniform the program does not hold (brillo means nothing to it) is not set.
+    assert "brillo" not in set_uniforms(program, lights)
 
 
-def test_a_uniform_of_another_type_or_an_array_is_not_set() -> None:
+def test_a_uniform_of_another_type_or_an_array_is_not_set(scene) -> None:
     uniforms = {"proj": 16, "view": 9, "TG": 16, "normalMatrix": 16, "NormalMatrix": 3, "posFocus": 1}
     found = interface({"vertex": 3}, uniforms)
     arrays = Interface(
         found.attributes, found.attribute_types, found.uniforms, {**found.uniform_arrays, "TG": 2}
     )
-    lights = LightUniforms(position="posFocus", color=None, ambient=None)
+    lights = find_light_uniforms(arrays, scene)
     # view as a mat3, NormalMatrix as a vec3, posFocus as a float, TG an array of two.
-    assert set_uniforms(Program(arrays), NAMES, lights) == {"proj", "normalMatrix"}
-    findings = interface_findings(arrays, NAMES, set_uniforms(Program(arrays), NAMES, lights))
+    assert set_uniforms(Program(arrays), lights) == {"proj", "normalMatrix"}
+    findings = interface_findings(arrays, NAMES, set_uniforms(Program(arrays), lights))
     assert {f.message.split("'")[1] for f in findings} == {"view", "TG", "NormalMatrix", "posFocus"}
 
 

@@ -1,5 +1,6 @@
 """The diagnosis stage (grader/grading/diagnosis.py) on a reference side built on the numpy fake
-engine: which known mistake is named, the NaN and loop causes, and their order, without EGL."""
+engine: which mistake's model reproduces the outputs and what it costs, the NaN and loop causes,
+and their order, without EGL."""
 
 from __future__ import annotations
 
@@ -8,21 +9,21 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-import grader.grading.diagnosis as diagnosis
 from conftest import assert_no_gl, warm_reference
 from grader import Settings
 from grader.engine.fake import FakeEngine, FakeProgram, FakeShader, parse_spec
 from grader.engine.host import find_light_uniforms
 from grader.engine.protocol import Draw
 from grader.engine.scene import HostState, Scene
+from grader.explain.search import explain
+from grader.grading import scoring
 from grader.grading.capture import Captures, StudentRun
 from grader.grading.checks import run_checks
+from grader.grading.compare import PASS_FRACTION
 from grader.grading.diagnosis import (
-    MISTAKE_AGREEMENT,
     diagnose,
     judged_mistake,
     loop_mistake,
-    name_mistake,
     nan_mistake,
     non_finite_findings,
 )
@@ -58,7 +59,12 @@ def checked(
 ) -> StudentRun:
     """A run of `program` through some of exercise 2's checks (those that fail, to keep it
     fast): the evidence a diagnosis starts from."""
-    run = StudentRun(program, find_light_uniforms(program.interface, ref.scene), "SCA", Captures(False))
+    run = StudentRun(
+        program,
+        find_light_uniforms(program.interface, ref.scene),
+        "SCA",
+        Captures(False),
+    )
     some = replace(ex2, checks=tuple(c for c in ex2.checks if c.name in checks))
     assert [c.name for c in some.checks] == [c.name for c in ex2.checks if c.name in checks] != []
     run_checks(ref, some, states, run, Widget(), FOREVER)
@@ -114,57 +120,94 @@ def test_no_test_here_can_make_a_gl_context() -> None:
         ("specular_guard=off", ("guards",), "specular_without_guard"),
         ("normal=model_view", ("normals",), "no_normal_matrix"),
         ("reversed_matrices=on", ("position",), "wrong_matrix_order"),
+        ("light_view=off", ("diffuse", "specular"), "light_not_in_sco"),
+        ("unlit=on", ("diffuse",), "untouched_skeleton"),
     ],
 )
-def test_the_mistake_whose_model_the_student_is_is_named(
+def test_the_mistake_whose_model_reproduces_the_outputs_is_named(
     ref, engine, ex2, states, knobs, checks, mistake
 ) -> None:
     run = graded(ref, engine, ex2, states, knobs, checks)
     assert run.failed_samples
-    found = name_mistake(ref, ex2, run, FOREVER)
-    assert found is not None and found.id == mistake and found.agreement == 1.0
-    known = next(m for m in ref.mistakes if m.id == mistake)
-    assert (found.title, found.message, found.alternatives) == (known.title, known.message, [])
+    found = explain(ref, ex2, run, states, FOREVER)
+    assert found is not None and [t.knob.id for t in found.turned] == [mistake]
+    assert found.agreement >= PASS_FRACTION and found.alternatives == ()
 
 
-def test_a_student_no_known_mistake_explains_gets_none(ref, engine, ex2, states) -> None:
-    run = graded(ref, engine, ex2, states, "shininess=12", ("specular",))  # the known mistake fixes it at 10
+@pytest.mark.parametrize(
+    ("knobs", "mistake", "value", "tolerance"),
+    [
+        ("light_position=1,0,1", "wrong_light_position", (1.0, 0.0, 1.0), 1e-3),
+        ("light_position=-0.5,2,0.25", "wrong_light_position", (-0.5, 2.0, 0.25), 1e-3),
+        ("light_color=1,1,1", "light_color_ignored", (1.0, 1.0, 1.0), 1e-3),
+        ("shininess=12", "shininess_fixed", (12.0,), 0.05),
+    ],
+)
+def test_a_fitted_mistake_is_named_with_its_value(
+    ref, engine, ex2, states, knobs, mistake, value, tolerance
+) -> None:
+    run = graded(ref, engine, ex2, states, knobs, ("diffuse", "specular"))
+    found = explain(ref, ex2, run, states, FOREVER)
+    assert found is not None and [t.knob.id for t in found.turned] == [mistake]
+    assert found.turned[0].value == pytest.approx(value, abs=tolerance)
+
+
+def test_two_mistakes_are_named_together_when_no_single_one_explains(ref, engine, ex2, states) -> None:
+    run = graded(ref, engine, ex2, states, "ambient=off normalize_light=off", ("diffuse", "ambient"))
+    found = explain(ref, ex2, run, states, FOREVER)
+    assert found is not None
+    assert [t.knob.id for t in found.turned] == ["light_vector_not_normalized", "ambient_missing"]
+
+
+@pytest.mark.parametrize("every", [4, 60])
+def test_outputs_no_model_reproduces_get_no_name(ref, scene, ex2, states, every) -> None:
+    """Ambient missing, and something else wrong at some of Patricio's vertices (one in 60 is
+    still many more than the checks' slack): no knob explains every sample, so none is named."""
+    run = checked(ref, ex2, states, stained(scene, "ambient=off", every=every), STAINED)
     assert run.failed_samples
-    assert name_mistake(ref, ex2, run, FOREVER) is None
-
-
-def test_a_mistake_is_named_only_above_the_agreement(ref, scene, ex2, states, monkeypatch) -> None:
-    """Ambient missing, and something else wrong at some of Patricio's vertices: named while
-    the mistake's outputs match on MISTAKE_AGREEMENT of the failing samples, not below."""
-    few = checked(ref, ex2, states, stained(scene, "ambient=off", every=60), STAINED)
-    found = name_mistake(ref, ex2, few, FOREVER)
-    assert found is not None and found.id == "ambient_missing"
-    assert MISTAKE_AGREEMENT <= found.agreement < 1.0
-    many = checked(ref, ex2, states, stained(scene, "ambient=off", every=4), STAINED)
-    assert name_mistake(ref, ex2, many, FOREVER) is None
-    # It is the threshold that leaves it unnamed: held to less, the same evidence names it.
-    monkeypatch.setattr(diagnosis, "MISTAKE_AGREEMENT", 0.5)
-    lower = name_mistake(ref, ex2, many, FOREVER)
-    assert lower is not None and lower.id == "ambient_missing" and 0.5 <= lower.agreement < MISTAKE_AGREEMENT
-    monkeypatch.setattr(diagnosis, "MISTAKE_AGREEMENT", found.agreement + 0.001)
-    assert name_mistake(ref, ex2, few, FOREVER) is None
+    assert explain(ref, ex2, run, states, FOREVER) is None
 
 
 @pytest.mark.parametrize("knobs", ["reflect_flipped=on", "view_flipped=on"])
 def test_mistakes_with_the_same_outputs_are_named_together(ref, engine, ex2, states, knobs) -> None:
     """reflect(L, N) and V = normalize(vertSCO) both negate R.V: either is named with the other
-    as its alternative, in the order of the mistakes file."""
-    reflected, flipped = (
-        ref.outputs(f"fake: ex2 {k}", states[0], "figure")[0]
-        for k in ("reflect_flipped=on", "view_flipped=on")
-    )
-    assert np.array_equal(reflected, flipped) and not np.array_equal(
-        reflected, ref.outputs(ex2.reference_source, states[0], "figure")[0]
-    )
+    as its alternative, in the order of the knobs."""
     program = engine.compile(f"fake: ex2 {knobs}")
-    found = name_mistake(ref, ex2, checked(ref, ex2, states, program, ("diffuse", "specular")), FOREVER)
+    found = explain(ref, ex2, checked(ref, ex2, states, program, ("diffuse", "specular")), states, FOREVER)
     assert found is not None
-    assert (found.id, found.alternatives) == ("reflect_wrong_sign", ["view_vector_flipped"])
+    assert ([t.knob.id for t in found.turned], found.alternatives) == (
+        ["reflect_wrong_sign"],
+        ("view_vector_flipped",),
+    )
+
+
+def test_an_explained_mistake_costs_its_owning_check_and_no_other(ref, engine, ex2, states) -> None:
+    program = engine.compile("fake: ex2 light_position=1,0,1")
+    run = StudentRun(program, find_light_uniforms(program.interface, ref.scene), "SCA", Captures(False))
+    checks, left_out = run_checks(ref, ex2, states, run, Widget(), FOREVER)
+    before = scoring.exercise_result(ex2, checks, left_out)
+    assert sum(not c.passed for c in before.checks) >= 3  # today's grading: several checks fail
+    after = diagnose(ref, ex2, run, before, states, FOREVER)
+    lost = {c.name: c.max_score - c.score for c in after.checks if c.score < c.max_score}
+    # The image check is off here: the other checks stand for the exercise's 10 points.
+    assert lost == {"light_position": 1.0} and after.score == round(8.5 * 10 / 9.5, 2)
+    assert after.mistake is not None and after.mistake.costs == {"light_position": 1.0}
+    owner = next(c for c in after.checks if c.name == "light_position")
+    assert owner.message.startswith("The light is at (1.00, 0.00, 1.00) in SCA. ")
+    assert "exercise 2 has it at (1.00, 1.00, 1.00) in SCA" in owner.message
+    failed_before = {c.name for c in before.checks if not c.passed} - {"light_position"}
+    explained = {c.name for c in after.checks if c.details.get("explained_by") == "wrong_light_position"}
+    assert explained == failed_before
+
+
+def test_missing_work_is_named_but_every_check_keeps_its_verdict(ref, engine, ex2, states) -> None:
+    program = engine.compile("fake: ex2 specular=off")
+    run = StudentRun(program, find_light_uniforms(program.interface, ref.scene), "SCA", Captures(False))
+    checks, left_out = run_checks(ref, ex2, states, run, Widget(), FOREVER)
+    before = scoring.exercise_result(ex2, checks, left_out)
+    after = diagnose(ref, ex2, run, before, states, FOREVER)
+    assert after.mistake is not None and after.mistake.id == "lambert_for_phong" and after.mistake.costs == {}
+    assert after.checks == before.checks and after.score == before.score < 8
 
 
 def test_nan_output_is_its_own_mistake_and_finding(ref, engine, ex2, states) -> None:
@@ -214,9 +257,10 @@ def test_a_judged_check_names_its_mistake() -> None:
         exercise_result(CheckResult("position", "gl_Position", 1.0, 1.0, True, ""), SWAPPED)
     )
     assert found is not None
+    # Named as a mistake, not by the check's title (which says the goal).
     assert (found.id, found.title, found.message, found.agreement) == (
         "swapped_keys",
-        "K and L",
+        "K and L are swapped",
         "K and L are swapped.",
         1.0,
     )
@@ -240,8 +284,8 @@ def test_diagnose_puts_a_loop_before_a_named_mistake_before_nan_before_a_judged_
         run.non_finite.clear,
         result.checks.clear,
     ):
-        found = diagnose(ref, ex2, run, result, FOREVER)
+        found = diagnose(ref, ex2, run, result, states, FOREVER).mistake
         order.append(found.id if found else None)
         clear()
-    order.append(diagnose(ref, ex2, run, result, FOREVER))
+    order.append(diagnose(ref, ex2, run, result, states, FOREVER).mistake)
     assert order == ["endless_loop", "ambient_missing", "nan_output", "swapped_keys", None]

@@ -71,15 +71,15 @@ def test_a_teachers_edit_changes_the_weights(tmp_path):
     scenes = tmp_path / "scenes"
     shutil.copytree(SCENES, scenes)
     path = scenes / "exercises" / "ex1.toml"
-    path.write_text(path.read_text().replace("points = 2.5", "points = 5.0", 1))
+    path.write_text(path.read_text().replace("points = 2.0", "points = 4.5", 1))
     assert load_exercises(scenes, ROOT / "reference_shaders")[1].max_score == 12.5
 
 
 @pytest.mark.parametrize(
     ("edit", "words"),
     [
-        (('kind = "image"', 'kind = "pixels"'), "unknown kind"),
-        (('where = "diffuse"', 'where = "sometimes"'), "unknown 'where'"),
+        (('kind = "image"', 'kind = "pixels"'), r"check 'image'\.kind: Input should be 'capture'"),
+        (('where = "diffuse"', 'where = "sometimes"'), r"check 'diffuse'\.where: Input should be 'all'"),
         (('variants = ["model"]', 'variants = ["nope"]'), "unknown variants"),
         (('reference = "ex1.vert"', 'reference = "missing.vert"'), "not found"),
     ],

@@ -8,7 +8,6 @@ context creation fail loudly.
 from __future__ import annotations
 
 import inspect
-import logging
 from collections.abc import Iterator
 from dataclasses import replace
 
@@ -162,29 +161,22 @@ def test_a_reference_gets_full_marks(lab: Grader, number: int) -> None:
 @pytest.mark.parametrize(
     ("exercise", "knobs", "failing", "mistake"),
     [
-        (2, "ambient=off", {"ambient", "image"}, "ambient_missing"),
+        (2, "ambient=off", {"ambient"}, "ambient_missing"),
         (2, "specular_guard=off", {"guards"}, "specular_without_guard"),
         (2, "specular=off", {"specular", "highlight_moves"}, "lambert_for_phong"),
-        (2, "reversed_matrices=on", {"position", "image"}, "wrong_matrix_order"),
+        (2, "reversed_matrices=on", {"position"}, "wrong_matrix_order"),
         (1, "normal=model_view", {"normals"}, "no_normal_matrix"),
-        (
-            1,
-            "light_view=off",
-            {"scene_light", "diffuse", "ambient", "normals", "floor_wall", "image"},
-            "light_not_in_sco",
-        ),
-        (
-            5,
-            "light_color=0.8,0.8,0.8",
-            {"uniforms", "light_color", "light_position", "lighting", "specular"},
-            "light_color_ignored",
-        ),
+        # Explained by one mistake: only the check that owns it loses points.
+        (1, "light_view=off", {"scene_light"}, "light_not_in_sco"),
+        # The colour fixed: its check, and the uniforms check (it is no uniform).
+        (5, "light_color=0.8,0.8,0.8", {"uniforms", "light_color"}, "light_color_ignored"),
     ],
 )
 def test_one_knob_fails_the_checks_that_target_it(
     lab: Grader, exercise: int, knobs: str, failing: set[str], mistake: str
 ) -> None:
-    """The checks a knob should fail fail, the others pass, and the mistake it is gets named."""
+    """The checks that own a knob's mistake fail, the others pass (the mistake explains them),
+    and the mistake it is gets named."""
     report = grade(lab, f"fake: ex{exercise} {knobs}", exercise)
     result = report.exercises[0]
     assert failed(report) == failing
@@ -220,21 +212,9 @@ def test_nan_output_gets_the_non_finite_finding(lab: Grader, knobs: str) -> None
     assert report.exercises[0].score < report.exercises[0].max_score
     if knobs == "rv_guard=off":  # pow() of a negative base, as the oracle explains it
         assert "pow() of a negative base" in found[0].message
-        assert report.exercises[0].mistake is not None and report.exercises[0].mistake.id == "nan_output"
-
-
-def test_unknown_mistake_sources_are_logged_as_broken_not_raised(caplog: pytest.LogCaptureFixture) -> None:
-    """Only the reference known: naming a mistake compiles the mistakes' sources, each fails to
-    build and is logged once, and the grading goes on."""
-    reference = (SETTINGS.reference_dir / "ex2.vert").read_text(encoding="utf-8")
-    engine = FakeEngine(SETTINGS.image_size, {reference: REFERENCES[2]})
-    with Grader(SETTINGS, engine) as grader, caplog.at_level(logging.ERROR):
-        report = grade(grader, "fake: ex2 ambient=off", 2)
-        again = grade(grader, "fake: ex2 ambient=off specular_guard=off", 2)
-    assert failed(report) == {"ambient", "image"} and report.exercises[0].mistake is None
-    assert again.status == "graded"
-    broken = [r for r in caplog.records if "cannot be used" in r.getMessage()]
-    assert broken and len(broken) == len({r.getMessage() for r in broken})
+        # and the model without the dot(R, V) guard reproduces the rest: that is the name
+        assert report.exercises[0].mistake is not None
+        assert report.exercises[0].mistake.id == "specular_without_rv_guard"
 
 
 def test_render_is_deterministic_and_shows_the_colours(scene: Scene) -> None:

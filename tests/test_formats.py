@@ -295,7 +295,7 @@ def test_grade_a_repository_for_gradescope_with_junit_and_a_passing_score(tmp_pa
         "Exercise 3 (shaders/basicLlumShader.vert)",
     }
     root = _check_junit(junit.read_text())
-    assert int(root.get("errors")) == 8  # every check of exercise 2: the file is empty
+    assert int(root.get("errors")) == 9  # every check of exercise 2: the file is empty
     assert run("grade", str(repo), "-e", "1", "--min-score", "100%").returncode == 0
 
 

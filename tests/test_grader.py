@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Iterator
 
 import pytest
 
-from conftest import FULL_WIDGET, REFERENCES, ROOT, SHADERS, grade_file, grade_text, reference
+from conftest import FULL_WIDGET, REFERENCES, SHADERS, grade_file, grade_text, reference
 from grader import Grader, Settings, decode_source
 from grader.engine.scene import Samples
 
@@ -65,16 +64,23 @@ def test_a_draw_far_too_slow_stops_grading_at_once(grader):
 
 def test_light_space_is_detected_and_can_be_stated(grader):
     sco = SHADERS / "correct" / "ex5_pos_sco.vert"
-    detected = grade_file(grader, sco, [5])
-    assert detected.score == 10 and detected.exercises[0].light_position_space == "SCO (detected)"
+    said = grade_file(grader, sco, [5])  # its comment says the light arrives in SCO
+    assert said.score == 10
+    assert said.exercises[0].light_position_space == "SCO (the comment on 'posFocus' says SCO)"
+    silent = sco.read_text().split("\n")
+    text = "\n".join(line.split("//")[0] if "uniform vec3 posFocus" in line else line for line in silent)
+    detected = grade_text(grader, text, [5])
+    assert detected.score == 10
+    assert detected.exercises[0].light_position_space == "SCO (detected from exercise 5's outputs)"
     stated = grade_file(grader, sco, [5], {"light_position_space": "SCA"})
-    assert stated.score < 9 and stated.exercises[0].light_position_space == "SCA (stated)"
+    assert stated.score < 9
+    assert stated.exercises[0].light_position_space == "SCA (stated in the widget values)"
 
 
 def test_uniform_names_from_the_widget(grader):
-    text = reference(5).replace("posFocus", "whereIsTheLight")
+    text = reference(5).replace("posFocus", "p0")  # a name that says nothing
     assert grade_text(grader, text, [5]).score < 9
-    widget = {"uniform_names": {"light_position": "whereIsTheLight"}}
+    widget = {"uniform_names": {"light_position": "p0"}}
     assert grade_text(grader, text, [5], widget).score == 10
 
 
@@ -181,20 +187,3 @@ def test_a_shader_that_reads_gl_vertexid_is_drawn_whole(grader):
     assert report.status == "graded" and report.score < 8
     # The copies of a shared corner got different colours: said, since only first copies count.
     assert [f for f in report.findings if f.kind == "vertex_id"]
-
-
-def test_a_known_mistake_that_does_not_build_is_left_out_not_fatal(tmp_path, caplog):
-    scenes = tmp_path / "scenes"
-    shutil.copytree(ROOT / "scenes", scenes)
-    with (scenes / "mistakes.toml").open("a", encoding="utf-8") as mistakes:
-        mistakes.write(
-            '\n[[mistake]]\nid = "broken"\ntitle = "A mistake that does not compile"\n'
-            'replace = [["void main()", "void main() { this is not GLSL }"]]\n'
-        )
-    with Grader(Settings(scenes_dir=scenes, time_limit_s=6.0)) as g:
-        assert "broken" in {m.id for m in g.mistakes}
-        g.warm()  # a worker's start: it must not fail on the course's broken mistake
-        report = grade_file(g, SHADERS / "mistakes" / "reflect_wrong_sign.vert", [2])
-    assert report.status == "graded" and report.exercises[0].mistake is not None
-    assert report.exercises[0].mistake.id != "broken"
-    assert "known mistake 'broken' cannot be used" in caplog.text

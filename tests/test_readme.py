@@ -26,7 +26,7 @@ def test_the_from_python_example_runs(capsys):
     finally:
         os.chdir(cwd)
     printed = capsys.readouterr().out
-    assert printed.startswith("2.3 ") and "Exercise 2: Phong" in printed
+    assert printed.startswith("9.0 ") and "Exercise 2: Phong" in printed
     assert namespace["report"].status == "compile_error"  # the second, a source cut short
 
 

@@ -13,7 +13,7 @@ import pytest
 import xmlschema
 
 from conftest import ROOT
-from grader import Report
+from grader import Grader, Report, Settings
 from grader.grading.mistakes import Mistake
 from grader.report.records import CheckResult, CompileResult, ExerciseResult, MistakeMatch
 from grader.selfcheck.selftest import (
@@ -191,3 +191,24 @@ def test_selftest_passes_on_this_installation(tmp_path):
     assert suites == [f"selftest: Exercise {n}" for n in range(1, 7)] + ["selftest: All exercises"]
     assert root.get("failures") == "0" and root.get("errors") == "0"
     assert int(root.get("tests")) == len(lines) - 3
+
+
+def test_a_mistake_made_equivalent_by_deleting_a_variant_fails(tmp_path, goldens):
+    """Without exercise 1's rotated, non-uniformly scaled model, mat3(view * TG) on the normal
+    scores full marks; the probe tells it from the reference, so the selftest fails it rather
+    than calling it equivalent."""
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "scenes", scenes)
+    path = scenes / "exercises" / "ex1.toml"
+    text = path.read_text(encoding="utf-8")
+    model = '[[variant]]\nname = "model"\ncount = 4\nrotate = [30.0, 150.0]\nscale = [0.35, 1.9]\n'
+    assert model in text
+    text = text.replace(model, "").replace('variants = ["model"]', 'variants = ["camera"]')
+    path.write_text(
+        text.replace('variants = ["default", "camera", "model"]', 'variants = ["default", "camera"]')
+    )
+    with Grader(Settings(scenes_dir=scenes)) as grader:
+        selftest = run_selftest(grader, exercises=[1], goldens=goldens)
+    results = {r.name: r for r in selftest.results if r.kind == "mistake"}
+    assert results["no_normal_matrix"].outcome == FAIL and not selftest.ok
+    assert "full marks, but not equivalent" in results["no_normal_matrix"].message

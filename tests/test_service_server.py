@@ -166,7 +166,7 @@ def test_a_student_uploads_a_shader_and_reads_the_scores_in_chromium(server, tmp
         browser.quit()
     assert 0 < total == ex2 < 10
     assert any(row.startswith("FAIL") for row in checks) and any(row.startswith("ok") for row in checks)
-    assert "Likely mistake" in mistake and "posFocus" in mistake
+    assert mistake.startswith("Mistake: ") and "It costs 1 point" in mistake and "posFocus" in mistake
     assert loaded == [256, 256, 256]
 
 

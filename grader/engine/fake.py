@@ -199,7 +199,7 @@ REFERENCES: dict[int, FakeShader] = {
 # text their first replacement puts in, or their shader file's name).
 MISTAKES: dict[tuple[str, str], str] = {
     ("no_normal_matrix", "mat3 NormalMatrix = mat3(view * TG);"): "normal=model_view",
-    ("no_normal_matrix", "mat3 NormalMatrix = transpose(mat3(view * TG));"): "normal=transpose",
+    ("normal_matrix_transposed", "mat3 NormalMatrix = transpose(mat3(view * TG));"): "normal=transpose",
     ("object_space_normal", "vec3 NormSCO = normalize(normal);"): "normal=object",
     ("light_not_in_sco", "vec4 focusSCO = vec4(posFocus, 1.0);"): "light_view=off",
     ("normal_not_normalized", "vec3 NormSCO = NormalMatrix * normal;"): "normalize_normal=off",

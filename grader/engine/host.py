@@ -10,6 +10,7 @@ import numpy as np
 from pyglm import glm
 
 from grader.engine.protocol import Draw, Interface
+from grader.engine.roles import assign_roles
 from grader.engine.scene import HostState, Scene
 
 LightSpace = Literal["SCA", "SCO"]
@@ -17,41 +18,42 @@ LightSpace = Literal["SCA", "SCO"]
 
 @dataclass(frozen=True)
 class LightUniforms:
-    """Which of the shader's uniforms hold the light, found by name."""
+    """Which of the shader's uniforms the program sets, and as what (`grader.engine.roles`):
+    the light's position, colour and ambient, the matrices and the normal matrices."""
 
     position: str | None
     color: str | None
     ambient: str | None
+    proj: str | None = "proj"
+    view: str | None = "view"
+    model: str | None = "TG"
+    normal_matrices: tuple[str, ...] = ()
+    roles: tuple[tuple[str, str, str], ...] = ()
+    """(uniform, role, why) for every uniform given a role."""
 
 
 def find_light_uniforms(
     interface: Interface, scene: Scene, given: dict[str, str] | None = None
 ) -> LightUniforms:
-    """The shader's active uniforms for the light's position, colour and the ambient light: the
-    names the student gave first, then the names students use."""
-    given = given or {}
+    """The role of each of the shader's uniforms, as the student's program sets them: the
+    widget's names first, then the skeleton's and the names students use."""
+    roles = assign_roles(interface, scene.names, given)
+    by_role: dict[str, list[str]] = {}
+    for name, (role, _) in roles.items():
+        by_role.setdefault(role, []).append(name)
 
-    def pick(role: str, names: tuple[str, ...]) -> str | None:
-        candidates = ([given[role]] if role in given else []) + list(names)
+    def one(role: str) -> str | None:
+        return by_role.get(role, [None])[0]
 
-        def usable(name: str) -> bool:
-            return interface.uniforms.get(name) in (3, 4) and interface.uniform_arrays.get(name, 1) == 1
-
-        for name in candidates:
-            if usable(name):
-                return name
-        lowered = {n.lower(): n for n in interface.uniforms}
-        for name in candidates:
-            found = lowered.get(name.lower())
-            if found is not None and usable(found):
-                return found
-        return None
-
-    names = scene.names
     return LightUniforms(
-        position=pick("light_position", names.light_position),
-        color=pick("light_color", names.light_color),
-        ambient=pick("ambient_light", names.ambient_light),
+        position=one("light_position"),
+        color=one("light_color"),
+        ambient=one("ambient_light"),
+        proj=one("proj"),
+        view=one("view"),
+        model=one("model"),
+        normal_matrices=tuple(by_role.get("normal_matrix", ())),
+        roles=tuple((name, role, why) for name, (role, why) in roles.items()),
     )
 
 
@@ -80,10 +82,10 @@ def make_draw(
         if data.size == active[name]:
             uniforms[name] = data
 
-    put("proj", scene.proj())
-    put("view", view)
-    put("TG", tg)
-    for name in scene.names.normal_matrix:
+    put(lights.proj, scene.proj())
+    put(lights.view, view)
+    put(lights.model, tg)
+    for name in lights.normal_matrices:
         if active.get(name) == 9:
             put(name, glm.inverseTranspose(glm.mat3(view * tg)))
         elif active.get(name) == 16:

@@ -44,6 +44,14 @@ class Captures:
     differences: dict[Hashable, Differences] = field(default_factory=dict)
     fastest_figure_s: float = float("inf")
     """The first draw of a new source pays the driver's compile, so a loop shows in the fastest."""
+    light_space: tuple[LightSpace, str] | None = None
+    """The space the light's position uniform is taken in for the whole submission, and why."""
+    uniforms: dict[str, str] = field(default_factory=dict)
+    """Each uniform the program sets, with its role and why (the report says it)."""
+    diagnosis_s: float = 0.0
+    """Time spent naming mistakes, over the exercises (the report's timing says it)."""
+    copies_checked: bool = False
+    """Patricio drawn whole once, to see whether the shader shades a vertex's copies alike."""
     copies_differ: bool = False
     """Drawn whole (it reads gl_VertexID), the shader gave copies of one vertex different outputs."""
 
@@ -86,20 +94,18 @@ def _capture(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # A shader that reads gl_VertexID may shade a vertex's copies differently: it is drawn
     # whole, and its outputs at the samples' rows are kept.
-    whole = "gl_VertexID" in run.program.source
+    whole = run.captures.copies_differ or "gl_VertexID" in run.program.source
     draw = make_draw(
         run.program.interface, ref.scene, state, drawn, run.lights, run.space, distinct=not whole
     )
-    first = not run.captures.outputs
     colors, positions, elapsed, cpu = _timed(ref, run.program, draw)
-    if first and too_slow(ref, elapsed, cpu) and time.perf_counter() < deadline:
-        # The program's first draw pays the driver's compile; a second one tells that from a loop.
+    if too_slow(ref, elapsed, cpu) and time.perf_counter() < deadline:
+        # A program's first draw pays the driver's compile, and so may a later one (llvmpipe
+        # compiles a variant per vertex layout and state, slower on a loaded machine); a second
+        # draw tells that from a loop, which costs it one more slow draw at most.
         colors, positions, elapsed, cpu = _timed(ref, run.program, draw)
     if whole:
-        samples = ref.scene.samples(drawn)
-        if not np.array_equal(colors, colors[samples.rows][samples.of_row], equal_nan=True):
-            run.captures.copies_differ = True
-        colors, positions = colors[samples.rows], positions[samples.rows]
+        colors, positions = _sample_rows(ref, run, drawn, colors, positions)
     if drawn == "figure":
         run.captures.fastest_figure_s = min(run.captures.fastest_figure_s, elapsed)
     if too_slow(ref, elapsed, cpu):
@@ -114,11 +120,30 @@ def _capture(
             f"Grading stopped: one draw of the scene took {elapsed:.2f} s, where {reference}. "
             "Look for a loop that never ends or runs very many times."
         )
+    if drawn == "figure" and not run.captures.copies_checked:
+        # A macro can spell gl_VertexID: the submission's first draw of Patricio is also drawn
+        # whole, once, and tells whether copies of a vertex shade alike.
+        run.captures.copies_checked = True
+        if not whole:
+            full = make_draw(run.program.interface, ref.scene, state, drawn, run.lights, run.space)
+            found = _sample_rows(ref, run, drawn, *ref.engine.capture(run.program, full))
+            if run.captures.copies_differ:
+                colors, positions = found
     if np.isfinite(colors).all() and np.isfinite(positions).all():  # one reduction each
         finite = np.ones(len(colors), dtype=bool)
     else:
         finite = np.isfinite(colors).all(axis=1) & np.isfinite(positions).all(axis=1)
     return colors, positions, finite
+
+
+def _sample_rows(
+    ref: ReferenceSide, run: StudentRun, drawn: str, colors: np.ndarray, positions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A whole draw's outputs at the samples' rows; noted where copies of a vertex differ."""
+    samples = ref.scene.samples(drawn)
+    if not np.array_equal(colors, colors[samples.rows][samples.of_row], equal_nan=True):
+        run.captures.copies_differ = True
+    return colors[samples.rows], positions[samples.rows]
 
 
 def _timed(

@@ -113,24 +113,18 @@ def interface_findings(interface: Interface, names: ShaderNames, set_uniforms: s
                 "unset_uniform",
                 f"The uniform '{name}' is not one the program sets (or not with the type it has), "
                 "so it stays 0. The program sets mat4 proj, view and TG, mat3 NormalMatrix, and the "
-                "light uniforms as vec3 (posFocus, colorFocus or colFocus, llumAmbient); give other "
-                "names in the widget's uniform_names.",
+                "light uniforms as vec3 (posFocus, colorFocus or colFocus, llumAmbient, or names "
+                "that say as much: posFoc, focus.pos, luzAmbiente...); give other names in the "
+                "widget's uniform_names.",
             )
         )
     return findings
 
 
-def set_uniforms(program: CompiledProgram, names: ShaderNames, lights: LightUniforms) -> set[str]:
-    """The shader's uniforms the program sets: by name, and declared with the right type."""
-    wanted = {"proj": (16,), "view": (16,), "TG": (16,)}
-    wanted.update((n, (9, 16)) for n in names.normal_matrix)
-    wanted.update((n, (3, 4)) for n in (lights.position, lights.color, lights.ambient) if n)
+def set_uniforms(program: CompiledProgram, lights: LightUniforms) -> set[str]:
+    """The shader's uniforms the program sets: those given a role (each of the type it needs)."""
     interface = program.interface
-    return {
-        n
-        for n, sizes in wanted.items()
-        if interface.uniforms.get(n) in sizes and interface.uniform_arrays.get(n, 1) == 1
-    }
+    return {name for name, _, _ in lights.roles if interface.uniform_arrays.get(name, 1) == 1}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,112 +1,126 @@
-"""The diagnosis stage: what mistake explains the student's outputs where checks failed. How
-the shader behaves (a loop the driver cut short, NaN) is the root cause when seen; otherwise the
-known mistake whose outputs the student's match is named; and where NaN or Inf appear, which
+"""The diagnosis stage: what mistake explains the student's outputs where checks failed. A loop
+the driver cut short is the root cause when seen; otherwise the lighting model's knobs
+(`grader.explain`) are searched for the one mistake whose model reproduces every captured output,
+and the exercise is charged for it once; else NaN is named; and where NaN or Inf appear, which
 undefined construct of the lab's formula meets them there."""
 
 from __future__ import annotations
 
-import time
+from dataclasses import replace
 
 import numpy as np
 
-from grader.engine.protocol import ShaderBuildError
 from grader.engine.scene import HostState
+from grader.explain.search import Explanation, describe, explain
 from grader.grading.capture import StudentRun, student_outputs
-from grader.grading.compare import colors_agree, compare_positions, full_tolerance
 from grader.grading.exercises import Exercise
-from grader.grading.reference import ReferenceSide, canonical
+from grader.grading.judge import MISTAKE_TITLES
+from grader.grading.reference import ReferenceSide
+from grader.grading.scoring import exercise_result
 from grader.oracle import undefined_causes
 from grader.report.records import ExerciseResult, Finding, MistakeMatch
 
-# A named mistake must match the student's outputs on this fraction of the failing samples,
-# over the draws with the most of them.
-MISTAKE_AGREEMENT = 0.9
-MISTAKE_EVIDENCE_DRAWS = 6
 # A student's draw this much slower than the reference's (and at least SLOW_CAPTURE_S) is a loop.
 SLOW_FACTOR = 30.0
 SLOW_CAPTURE_S = 0.02
 OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized"
-
-Evidence = tuple[HostState, str, str, np.ndarray]
+JUDGED_KINDS = ("floor_wall_material", "keys", "light_uniforms")
 
 
 def diagnose(
-    ref: ReferenceSide, exercise: Exercise, run: StudentRun, result: ExerciseResult, deadline: float
-) -> MistakeMatch | None:
-    """The one mistake named for an exercise that lost points, or None when none explains it."""
-    return (
-        loop_mistake(ref, run)
-        or (name_mistake(ref, exercise, run, deadline) if run.failed_samples else None)
-        or nan_mistake(run)
-        or judged_mistake(result)
-    )
+    ref: ReferenceSide,
+    exercise: Exercise,
+    run: StudentRun,
+    result: ExerciseResult,
+    states: list[HostState],
+    deadline: float,
+) -> ExerciseResult:
+    """The result of an exercise that lost points, with its mistake named where one explains
+    it: a loop the driver cut short first; then the model's explanation of the outputs, which
+    charges the checks that own its concepts and no other; then NaN, or a check of the widget
+    values that names its own."""
+    loop = loop_mistake(ref, run)
+    if loop is not None:
+        return replace(result, mistake=loop)
+    if run.failed_samples:
+        explanation = explain(ref, exercise, run, states, deadline)
+        if explanation is not None:
+            return explained(exercise, result, explanation, states)
+    return replace(result, mistake=nan_mistake(run) or judged_mistake(result))
 
 
-def _evidence(ref: ReferenceSide, run: StudentRun) -> list[Evidence]:
-    """The draws with the most failing samples (MISTAKE_EVIDENCE_DRAWS of them)."""
-    merged: dict[tuple[HostState, str, str], tuple[HostState, set[int]]] = {}
-    for state, obj, quantity, index in run.failed_samples:
-        key = (canonical(state, obj), obj, quantity)
-        merged.setdefault(key, (state, set()))[1].update(index.tolist())
-    return sorted(
-        (
-            (state, obj, quantity, np.array(sorted(index)))
-            for (_, obj, quantity), (state, index) in merged.items()
-        ),
-        key=lambda e: -int(ref.scene.weights(e[1])[e[3]].sum()),
-    )[:MISTAKE_EVIDENCE_DRAWS]
-
-
-def name_mistake(
-    ref: ReferenceSide, exercise: Exercise, run: StudentRun, deadline: float
-) -> MistakeMatch | None:
-    """The known mistake whose outputs the student's match best on the failing samples. A
-    candidate that disagrees on the first draw is dropped before the others are drawn: most
-    candidates cost one draw."""
-    evidence = _evidence(ref, run)
-    best: MistakeMatch | None = None
-    for mistake in ref.mistakes:
-        if time.perf_counter() > deadline:
-            break
-        source = ref.mistake_source(mistake, exercise)
-        if source is None:
-            continue
-        try:
-            fraction = _agreement(ref, run, evidence, source, deadline)
-        except ShaderBuildError as error:
-            ref.broken_mistake(mistake, exercise, error)
-            continue
-        if fraction < MISTAKE_AGREEMENT:
-            continue
-        if best is None or fraction > best.agreement:
-            best = MistakeMatch(mistake.id, mistake.title, mistake.message, fraction)
-        elif fraction == best.agreement and mistake.id != best.id and mistake.id not in best.alternatives:
-            # Some mistakes give the same outputs (reflect(L, N) and a flipped V both negate
-            # R.V); the outputs cannot tell them apart, so both are named.
-            best.alternatives.append(mistake.id)
-    return best
-
-
-def _agreement(
-    ref: ReferenceSide, run: StudentRun, evidence: list[Evidence], source: str, deadline: float
-) -> float:
-    """The weighted fraction of the evidence where the mistake's outputs match the student's
-    (raises ShaderBuildError when the mistake's shader does not build)."""
-    agree = total = 0
-    for state, obj, quantity, index in evidence:
-        student = student_outputs(ref, run, state, obj, deadline)
-        theirs = ref.outputs(source, state, obj)
-        if quantity == "position":
-            ok = compare_positions(student[1][index], theirs[1][index]).ok
+def explained(
+    exercise: Exercise, result: ExerciseResult, explanation: Explanation, states: list[HostState]
+) -> ExerciseResult:
+    """One mistake, one deduction: each knob's owning check loses its points and says why; the
+    other checks of the outputs are judged against the explaining model, which reproduces them,
+    and pass. A knob that means the work is missing (no specular term at all) names the mistake
+    and leaves every check's verdict as it was."""
+    described = [describe(turned, exercise, states) for turned in explanation.turned]
+    ids = [d[0] for d in described]
+    mistake_id = "+".join(ids)
+    if len(described) == 1:
+        title, message = described[0][1], described[0][2]
+    else:
+        title = "Two mistakes: " + "; ".join(d[1] for d in described)
+        message = " ".join(d[2] for d in described)
+    priced = all(t.knob.priced for t in explanation.turned)
+    owners: dict[str, tuple[str, str, str]] = {}
+    for turned, (knob_id, knob_title, knob_message) in zip(explanation.turned, described, strict=True):
+        owner = exercise.owner(turned.knob.concept)
+        if priced and owner is not None:
+            owners.setdefault(owner.name, (knob_id, knob_title, knob_message))
+    kinds = {c.name: c.kind for c in exercise.checks}
+    checks = []
+    for check in result.checks:
+        if not priced or kinds.get(check.name) in JUDGED_KINDS:
+            checks.append(check)
+        elif check.name in owners:
+            knob_id, knob_title, knob_message = owners[check.name]
+            details = {**check.details, "mistake": knob_id}
+            checks.append(
+                replace(
+                    check, score=0.0, passed=False, message=f"{knob_title}. {knob_message}", details=details
+                )
+            )
+        elif not check.passed:
+            details = {**check.details, "explained_by": mistake_id}
+            checks.append(replace(check, score=check.max_score, passed=True, message="", details=details))
         else:
-            tolerance = full_tolerance(ref.lighting(state, obj))[index]
-            ok = colors_agree(student[0][index], theirs[0][index], tolerance)
-        weight = ref.scene.weights(obj)[index]
-        agree += int(weight[ok].sum())
-        total += int(weight.sum())
-        if agree < MISTAKE_AGREEMENT * total:
-            break
-    return round(agree / total, 4) if total else 0.0
+            checks.append(check)
+    costs = {c.name: c.max_score for c in checks if c.name in owners}
+    rescored = exercise_result(exercise, checks, result.samples_left_out)
+    mistake = MistakeMatch(
+        mistake_id,
+        title,
+        message,
+        explanation.agreement,
+        list(explanation.alternatives),
+        costs=costs,
+        # Rounded as far as the fit is good: the report is the same for the same outputs.
+        fitted={
+            d[0]: [round(v, 3) for v in t.value]
+            for t, d in zip(explanation.turned, described, strict=True)
+            if t.value
+        },
+    )
+    return replace(result, score=rescored.score, checks=checks, mistake=mistake)
+
+
+def unexplained_findings(exercise: Exercise, run: StudentRun, result: ExerciseResult) -> list[Finding]:
+    """Said plainly where the outputs are wrong and no mistake explains them: the checks then
+    show where they differ, and nothing is named that would not explain them."""
+    named = result.mistake is not None and result.mistake.id not in ("nan_output",)
+    if not run.failed_samples or named:
+        return []
+    return [
+        Finding(
+            "unexplained",
+            f"Exercise {exercise.number}: no known mistake, alone or with one other, reproduces what "
+            "the shader computes; the failing checks show where it differs from the reference.",
+            exercise.number,
+        )
+    ]
 
 
 def nan_mistake(run: StudentRun) -> MistakeMatch | None:
@@ -146,7 +160,8 @@ def judged_mistake(result: ExerciseResult) -> MistakeMatch | None:
     """A mistake named by a check of the widget values (e.g. swapped keys)."""
     for check in result.checks:
         if not check.passed and "mistake" in check.details:
-            return MistakeMatch(check.details["mistake"], check.title, check.message, 1.0)
+            mistake = check.details["mistake"]
+            return MistakeMatch(mistake, MISTAKE_TITLES.get(mistake, check.title), check.message, 1.0)
     return None
 
 

@@ -11,10 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from grader.errors import SceneError, UnknownExercise
+from grader.grading.schema import validated
 from grader.report.records import CheckResult, ExerciseResult
-
-CHECK_KINDS = ("capture", "image", "floor_wall_material", "keys", "light_uniforms")
-SAMPLE_SELECTORS = ("all", "lit", "diffuse", "specular", "shadow", "backlit")
 
 
 @dataclass(frozen=True)
@@ -28,6 +26,9 @@ class Check:
     where: str
     quantity: str  # "color" or "position"
     message: str
+    owns: tuple[str, ...] = ()
+    """The concepts (`grader.explain.knobs.CONCEPTS`) whose mistakes this check pays for when
+    the diagnosis explains the outputs by them; the other checks are then judged by that model."""
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,10 @@ class Exercise:
     def max_score(self) -> float:
         return sum(c.points for c in self.checks)
 
+    def owner(self, concept: str) -> Check | None:
+        """The check that pays for a mistake of this concept, if any does."""
+        return next((c for c in self.checks if concept in c.owns), None)
+
     def ungraded(self, message: str, status: str) -> ExerciseResult:
         """The result of an exercise that could not be graded: every check at 0, saying why."""
         checks = [CheckResult(c.name, c.title, 0.0, c.points, False, message) for c in self.checks]
@@ -54,46 +59,41 @@ class Exercise:
         return self.reference.read_text(encoding="utf-8")
 
 
-def _check(raw: dict[str, Any], where: str) -> Check:
-    try:
-        check = Check(
-            name=str(raw["name"]),
-            title=str(raw.get("title", raw["name"])),
-            points=float(raw.get("points", 1.0)),
-            kind=str(raw.get("kind", "capture")),
-            variants=tuple(raw.get("variants", ["default"])),
-            objects=tuple(raw.get("objects", ["figure", "floor", "wall"])),
-            where=str(raw.get("where", "all")),
-            quantity=str(raw.get("quantity", "color")),
-            message=str(raw.get("message", "")),
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SceneError(f"{where}: a check needs at least a name ({exc})") from exc
-    if check.kind not in CHECK_KINDS:
-        raise SceneError(f"{where}: check {check.name!r} has unknown kind {check.kind!r}")
-    if check.where not in SAMPLE_SELECTORS:
-        raise SceneError(f"{where}: check {check.name!r} has unknown 'where' {check.where!r}")
-    if check.quantity not in ("color", "position"):
-        raise SceneError(f"{where}: check {check.name!r} has unknown quantity {check.quantity!r}")
-    return check
-
-
 def load_exercise(path: Path, reference_dir: Path) -> Exercise:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-        exercise = Exercise(
-            number=int(data["number"]),
-            title=str(data["title"]),
-            summary=str(data.get("summary", "")),
-            reference=reference_dir / str(data["reference"]),
-            host=dict(data.get("host", {})),
-            variants=tuple(data.get("variant", [{"name": "default"}])),
-            checks=tuple(_check(c, str(path)) for c in data.get("check", [])),
-        )
-    except (OSError, KeyError, TypeError, ValueError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise SceneError(f"{path}: {exc}") from exc
+    spec = validated(data, str(path))
+    exercise = Exercise(
+        number=spec.number,
+        title=spec.title,
+        summary=spec.summary,
+        reference=reference_dir / spec.reference,
+        host=dict(data.get("host", {})),
+        variants=tuple(data.get("variant", [{"name": "default"}])),
+        checks=tuple(
+            Check(
+                name=c.name,
+                title=c.title or c.name,
+                points=c.points,
+                kind=c.kind,
+                variants=tuple(c.variants),
+                objects=tuple(c.objects),
+                where=c.where,
+                quantity=c.quantity,
+                message=c.message,
+                owns=tuple(c.owns),
+            )
+            for c in spec.check
+        ),
+    )
     if not exercise.reference.is_file():
         raise SceneError(f"{path}: reference shader {exercise.reference} not found")
+    owned = [concept for check in exercise.checks for concept in check.owns]
+    twice = sorted({c for c in owned if owned.count(c) > 1})
+    if twice:
+        raise SceneError(f"{path}: concept {twice[0]!r} is owned by more than one check; give it to one")
     names = {v.get("name") for v in exercise.variants}
     for check in exercise.checks:
         missing = [v for v in check.variants if v not in names]

@@ -16,6 +16,7 @@ from typing import Any
 
 from grader.engine.host import LightSpace, LightUniforms, find_light_uniforms
 from grader.engine.protocol import CompiledProgram, Engine, ShaderBuildError
+from grader.engine.roles import ROLE_WORDS, space_hint
 from grader.engine.scene import HostState, Scene
 from grader.errors import GradingTimeout
 from grader.grading.capture import Captures, StudentRun
@@ -27,7 +28,7 @@ from grader.grading.compile import (
     interface_findings,
     set_uniforms,
 )
-from grader.grading.diagnosis import diagnose, non_finite_findings
+from grader.grading.diagnosis import diagnose, non_finite_findings, unexplained_findings
 from grader.grading.exercises import Exercise, load_exercises, select
 from grader.grading.job import grading_key
 from grader.grading.mistakes import Mistake, load_mistakes
@@ -66,7 +67,7 @@ class Grader:
             self.settings.scenes_dir, self.settings.reference_dir
         )
         self._engine = engine
-        self.reference = ReferenceSide(self.settings, self.scene, self.mistakes, lambda: self.gl)
+        self.reference = ReferenceSide(self.settings, self.scene, lambda: self.gl)
         self._reports = LRU()
 
     @property
@@ -104,16 +105,6 @@ class Grader:
         widget = Widget(floor_wall_material=self.scene.reference_plastic)
         for number, exercise in self.exercises.items():
             self.grade(Source(exercise.reference_source, f"ex{number}.vert"), [number], widget)
-            # Naming a mistake draws the known mistakes' programs: each pays the driver's compile
-            # at its first draw (~15 ms, ~110 programs), here rather than in a student's grading.
-            state = self.states(exercise, widget, self.settings.seed)[0]
-            for mistake in self.mistakes:
-                source = self.reference.mistake_source(mistake, exercise)
-                if source is not None:
-                    try:
-                        self.known_outputs(source, state, "figure")
-                    except ShaderBuildError as error:
-                        self.reference.broken_mistake(mistake, exercise, error)
 
     def grade(
         self,
@@ -166,13 +157,16 @@ class Grader:
                 timing={"total": time.perf_counter() - started},
             )
         timing = {"compile": time.perf_counter() - started}
+        captures = Captures(keep_images=images)
         try:  # from here on the student's program is released whatever happens
             results, findings, pictures, status = self._grade_program(
-                program, chosen, widget, seed, images, started + self.settings.time_limit_s
+                program, chosen, widget, seed, captures, started + self.settings.time_limit_s
             )
         finally:
             if not self.reference.is_pinned(program):
                 self.gl.forget(program)
+        if captures.diagnosis_s:
+            timing["diagnosis"] = captures.diagnosis_s
         timing["total"] = time.perf_counter() - started
         return Report(
             score=total(results),
@@ -185,6 +179,7 @@ class Grader:
             driver=driver,
             timing=timing,
             images=pictures,
+            uniforms=captures.uniforms,
         )
 
     def _grade_program(
@@ -193,7 +188,7 @@ class Grader:
         chosen: list[Exercise],
         widget: Widget,
         seed: int,
-        images: bool,
+        captures: Captures,
         deadline: float,
     ) -> tuple[list[ExerciseResult], list[Finding], dict[str, Any], str]:
         """Every chosen exercise graded on a built program; a timeout ends the grading with the
@@ -201,28 +196,31 @@ class Grader:
         results: list[ExerciseResult] = []
         pictures: dict[str, Any] = {}
         lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
-        findings = interface_findings(
-            program.interface, self.scene.names, set_uniforms(program, self.scene.names, lights)
-        )
-        captures = Captures(keep_images=images)
+        findings = interface_findings(program.interface, self.scene.names, set_uniforms(program, lights))
+        captures.uniforms = {name: f"{ROLE_WORDS[role]} ({why})" for name, role, why in lights.roles}
+        captures.light_space = _stated_space(lights, widget, program.source)
         try:
-            for exercise in chosen:
+            # Exercise 5, where the program sets the light, decides the light's space first.
+            for exercise in sorted(chosen, key=lambda e: e.number != 5):
                 result, run = self._grade_exercise(
                     exercise, program, lights, widget, seed, captures, deadline
                 )
                 results.append(result)
                 findings.extend(non_finite_findings(self.reference, exercise, run))
+                findings.extend(unexplained_findings(exercise, run, result))
                 pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
             if captures.copies_differ:
                 findings.append(Finding("vertex_id", VERTEX_ID_DEPENDENT))
+            order = [e.number for e in chosen]
+            results.sort(key=lambda r: order.index(r.exercise))
         except GradingTimeout as stop:
             limit = self.settings.time_limit_s
             message = str(stop) or (
                 f"Grading stopped at the time limit ({limit:g} s). The shader is far too slow "
                 "per vertex: look for a loop that never ends or runs very many times."
             )
-            done = {r.exercise for r in results}
-            results.extend(e.ungraded(message, STATUS_TIMEOUT) for e in chosen if e.number not in done)
+            graded = {r.exercise: r for r in results}
+            results = [graded.get(e.number) or e.ungraded(message, STATUS_TIMEOUT) for e in chosen]
             findings.append(Finding("timeout", message))
             return results, findings, pictures, STATUS_TIMEOUT
         return results, findings, pictures, STATUS_GRADED
@@ -237,15 +235,18 @@ class Grader:
         captures: Captures,
         deadline: float,
     ) -> tuple[ExerciseResult, StudentRun]:
-        """One exercise, with the light taken in each space the program may pass it in (the
-        better result kept), and the mistake named where points were lost."""
+        """One exercise, with the light taken in the space decided for the submission (or, not yet
+        decided, in each the program may pass it in, the better result deciding it), and the
+        mistake named where points were lost."""
         states = self.states(exercise, widget, seed)
         if lights.ambient is None:
             # A shader may keep llumAmbient a constant (the handout makes the uniform optional):
             # the program then has no ambient to set, and the reference uses the skeleton's.
             states = [replace(s, ambient_light=self.scene.ambient_light) for s in states]
         best: tuple[ExerciseResult, StudentRun] | None = None
-        for space in _spaces(lights, widget):
+        decided = captures.light_space
+        spaces: list[LightSpace] = ["SCA"] if lights.position is None else ["SCA", "SCO"]
+        for space in [decided[0]] if decided else spaces:
             run = StudentRun(program, lights, space, captures)
             checks, left_out = run_checks(self.reference, exercise, states, run, widget, deadline)
             result = exercise_result(exercise, checks, left_out)
@@ -256,17 +257,21 @@ class Grader:
         assert best is not None
         result, run = best
         if lights.position is not None:
-            how = "stated" if widget.light_position_space else "detected"
-            result.light_position_space = f"{run.space} ({how})"
+            if captures.light_space is None:
+                captures.light_space = (run.space, f"detected from exercise {exercise.number}'s outputs")
+            result.light_position_space = "{} ({})".format(*captures.light_space)
         if result.score < result.max_score:
-            result.mistake = diagnose(self.reference, exercise, run, result, deadline)
+            started = time.perf_counter()
+            result = diagnose(self.reference, exercise, run, result, states, deadline)
+            captures.diagnosis_s += time.perf_counter() - started
         return result, run
 
 
-def _spaces(lights: LightUniforms, widget: Widget) -> list[LightSpace]:
-    """The spaces the light position uniform is tried in: the widget's, or both."""
+def _stated_space(lights: LightUniforms, widget: Widget, source: str) -> tuple[LightSpace, str] | None:
+    """The space the light's position uniform arrives in, where the submission says it: the
+    widget values, else the uniform's name or comment; None where the outputs must decide."""
     if lights.position is None:
-        return ["SCA"]
+        return None
     if widget.light_position_space is not None:
-        return [widget.light_position_space]  # type: ignore[list-item]
-    return ["SCA", "SCO"]
+        return widget.light_position_space, "stated in the widget values"  # type: ignore[return-value]
+    return space_hint(source, lights.position)  # type: ignore[return-value]

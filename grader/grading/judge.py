@@ -9,6 +9,19 @@ from grader.grading.exercises import Check, Exercise
 from grader.report.records import CheckResult
 from grader.submission.widget import Widget
 
+MISTAKE_TITLES = {
+    "no_material": "No floor/wall material in the widget values",
+    "floor_not_shiny": "The floor/wall material has no highlight to speak of",
+    "spec_blue": "The floor/wall's specular colour is blue, not white",
+    "ambient_as_strong": "The floor/wall's ambient is as strong as its diffuse",
+    "not_blue": "The floor/wall material is not blue",
+    "no_key_moves": "No K/L key moves in the widget values",
+    "swapped_keys": "K and L are swapped",
+    "light_hardcoded": "The light's position is not a uniform",
+    "light_color_ignored": "The light's colour is not a uniform",
+}
+"""What each mistake these checks name is called, as a mistake (a check's title says the goal)."""
+
 
 def _result(check: Check, passed_parts: list[bool], problems: list[str], mistake: str | None) -> CheckResult:
     fraction = sum(passed_parts) / len(passed_parts)

@@ -1,10 +1,10 @@
 """The reference side, computed once per process and shared by every submission: the reference
-and known-mistake programs, their outputs and images per host state, the oracle's lighting, and
-each exercise's host states. Bounded caches keep a long-lived worker's memory in check."""
+programs (and the selftest's known mistakes), their outputs and images per host state, the
+oracle's lighting, and each exercise's host states. Bounded caches keep a long-lived worker's
+memory in check."""
 
 from __future__ import annotations
 
-import logging
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
@@ -19,13 +19,10 @@ from grader.engine.model import Material
 from grader.engine.protocol import CompiledProgram, Engine
 from grader.engine.scene import DRAWN, HostState, Scene
 from grader.grading.exercises import Exercise
-from grader.grading.mistakes import Mistake
 from grader.grading.variants import variant_states
 from grader.oracle import Lighting, evaluate
 from grader.settings import Settings
 from grader.submission.widget import Widget
-
-logger = logging.getLogger(__name__)
 
 # Stands for "any floor/wall material" in the canonical state of Patricio's draw.
 _ANY_MATERIAL = Material("any", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
@@ -73,18 +70,16 @@ class ReferenceSide:
         self,
         settings: Settings,
         scene: Scene,
-        mistakes: tuple[Mistake, ...],
         engine: Callable[[], Engine[Any]],
     ) -> None:
         self.settings = settings
         self.scene = scene
-        self.mistakes = mistakes
         self._engine = engine
         self._pinned: dict[str, tuple[CompiledProgram, LightUniforms]] = {}
         self._outputs = LRU()
         self._lighting = LRU()
         self._states = LRU()
-        self._broken: set[tuple[str, int]] = set()  # (mistake, exercise) whose shader fails
+        self._kept = LRU()
         self.fastest_figure_s = float("inf")
         """The reference's fastest draw of Patricio: what a student's draw is held against."""
 
@@ -103,6 +98,11 @@ class ReferenceSide:
             found = (program, find_light_uniforms(program.interface, self.scene))
             self._pinned[source] = found
         return found
+
+    def kept(self, key: Hashable, make: Callable[[], Any]) -> Any:
+        """Anything else made from the reference side alone (the diagnosis' stacked scene
+        data), made once per key."""
+        return self._kept.get_or_make(key, make)
 
     def states(self, exercise: Exercise, widget: Widget, seed: int) -> list[HostState]:
         key = (
@@ -159,21 +159,6 @@ class ReferenceSide:
             ("image", program.key, replace(state, label="", variant="")),
             lambda: render(self.engine, self.scene, program, state, lights, "SCA"),
         )
-
-    def mistake_source(self, mistake: Mistake, exercise: Exercise) -> str | None:
-        """The known mistake's shader for `exercise`; None where it does not apply, or where a
-        course's mistakes file gives one that cannot be read or built (said once in the log)."""
-        if (mistake.id, exercise.number) in self._broken:
-            return None
-        try:
-            return mistake.source_for(exercise)
-        except OSError as error:
-            self.broken_mistake(mistake, exercise, error)
-            return None
-
-    def broken_mistake(self, mistake: Mistake, exercise: Exercise, error: Exception) -> None:
-        self._broken.add((mistake.id, exercise.number))
-        logger.error("known mistake %r cannot be used on exercise %d: %s", mistake.id, exercise.number, error)
 
 
 def render(

@@ -90,8 +90,9 @@ def check_feedback(report: Report, exercise: ExerciseResult, check: CheckResult)
     if check.passed:
         return "Passed."
     lines = [check.message]
-    if exercise.mistake is not None:
-        lines.append(f"Likely mistake: {exercise.mistake.title}. {exercise.mistake.message}")
+    if exercise.mistake is not None and not exercise.mistake.owns(check):
+        titles = {c.name: c.title for c in exercise.checks}
+        lines.append(f"{exercise.mistake.headline(titles)} {exercise.mistake.message}")
     return "\n".join(line for line in lines if line)
 
 

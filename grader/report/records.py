@@ -45,12 +45,31 @@ class Finding:
 @dataclass
 class MistakeMatch:
     id: str
+    """The mistake's id; two found together are joined by '+'."""
     title: str
     message: str
     agreement: float
-    """Fraction of the failing checks' samples where the student's outputs match the mistake's."""
+    """Weighted fraction of the captured samples the mistake's model reproduces."""
     alternatives: list[str] = field(default_factory=list)
-    """Other mistakes whose outputs are the same as this one's on those samples."""
+    """Other mistakes whose model reproduces the outputs as well."""
+    costs: dict[str, float] = field(default_factory=dict)
+    """Points the mistake cost, by check; empty where the checks' own verdicts stand."""
+    fitted: dict[str, list[float]] = field(default_factory=dict)
+    """Values fitted from the student's outputs, by mistake (where the light is, the exponent)."""
+
+    def headline(self, titles: dict[str, str]) -> str:
+        """The mistake as a report names it: with what it cost where the diagnosis priced it
+        (`titles`: the checks' titles by name)."""
+        if not self.costs:
+            return f"Likely mistake: {self.title}."
+        where = "; ".join(titles.get(name, name) for name in self.costs)
+        cost = sum(self.costs.values())
+        points = f"{format_points(cost)} point{'' if cost == 1 else 's'}"
+        return f"Mistake: {self.title}. It costs {points} ({where})."
+
+    def owns(self, check: CheckResult) -> bool:
+        """Whether a check's message is this mistake's (it is the one the mistake cost)."""
+        return check.details.get("mistake") in self.id.split("+")
 
 
 @dataclass
@@ -90,6 +109,8 @@ class Report:
     """Seconds spent per stage; the only part of a report that changes between runs."""
     images: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     """Rendered pictures by name (ex2_student, ex2_reference, ex2_difference); not in the JSON."""
+    uniforms: dict[str, str] = field(default_factory=dict)
+    """What the program sets in each of the shader's uniforms, and why (its name, the widget)."""
 
     @classmethod
     def failed(
@@ -130,6 +151,16 @@ class Report:
 
     def to_json(self, *, timing: bool = True, indent: int | None = 2) -> str:
         return json.dumps(self.to_dict(timing=timing), indent=indent, sort_keys=False)
+
+
+def mistake_headline(exercise: ExerciseResult | dict[str, Any]) -> str:
+    """An exercise's mistake as every report names it, from the record or from its JSON (what
+    the pages are given)."""
+    if isinstance(exercise, dict):
+        titles = {c["name"]: c["title"] for c in exercise["checks"]}
+        return MistakeMatch(**exercise["mistake"]).headline(titles)
+    assert exercise.mistake is not None
+    return exercise.mistake.headline({c.name: c.title for c in exercise.checks})
 
 
 def format_points(x: float) -> str:

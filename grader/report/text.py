@@ -26,6 +26,9 @@ def to_text(report: Report, *, name: str = "") -> str:
                 lines.append(f"      {error['text']}")
     for finding in report.findings:
         lines.append(f"! {finding.message}")
+    if report.uniforms:
+        uniforms = "; ".join(f"{name} = {what}" for name, what in report.uniforms.items())
+        lines.append(f"Uniforms set: {uniforms}.")
     for ex in report.exercises:
         lines.append("")
         lines.append(
@@ -40,8 +43,9 @@ def to_text(report: Report, *, name: str = "") -> str:
             lines.append(f"  (light position uniform taken in {ex.light_position_space})")
         fixes = [c for c in ex.checks if not c.passed]
         if ex.mistake is not None:
-            lines.append(f"  Likely mistake: {ex.mistake.title}.")
+            lines.append(f"  {ex.mistake.headline({c.name: c.title for c in ex.checks})}")
             lines.append(f"    {ex.mistake.message}")
+            fixes = [c for c in fixes if not ex.mistake.owns(c)]
         for check in fixes:
             lines.append(f"  - {check.title}: {check.message}")
     return "\n".join(lines)

@@ -214,6 +214,25 @@ def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES, own_widget
         return (time.perf_counter() - started) / len(futures)
 
 
+def diagnosis_share(grader: Grader, cases: list[Case]) -> dict[str, float]:
+    """What naming the mistake adds to a failing grading: the diagnosis' time over the rest of
+    the grading's, for each corpus shader graded on its exercises that loses points (median and
+    worst), and the same for it graded on all six (most of them far off on the others)."""
+    found: dict[str, float] = {}
+    for label, exercises in (("own", None), ("all_six", ())):
+        shares = []
+        for case in cases:
+            report = grader.grade(
+                _fresh(case.source), case.exercises if exercises is None else None, parse_widget(case.widget)
+            )
+            spent = report.timing.get("diagnosis", 0.0)
+            if report.status == "graded" and report.score < report.max_score:
+                shares.append(spent / (report.timing["total"] - spent))
+        found[f"diagnosis_share_{label}_median"] = statistics.median(shares)
+        found[f"diagnosis_share_{label}_max"] = max(shares)
+    return found
+
+
 def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], str]:
     results: dict[str, float] = {}
     with Grader() as grader:
@@ -235,6 +254,7 @@ def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], 
                 grader.grade(_fresh(source), [number], widget)
             times.append(time.perf_counter() - started)
         results["six_distinct_shaders_median_s"] = statistics.median(times)
+        results.update(diagnosis_share(grader, cases))
         profiler = cProfile.Profile()
         profiler.enable()
         grader.grade(_fresh(final), None, widget)
@@ -333,6 +353,12 @@ def run_bench(out: Path, quick: bool = False) -> str:
         "| six distinct shaders, one per exercise (median) "
         f"| {measured['six_distinct_shaders_median_s'] * 1000:.0f} ms | <= 350 ms |"
     )
+    for label, what in (("own", "on the exercises each is written for"), ("all_six", "on all six exercises")):
+        lines.append(
+            f"| naming the mistake of a failing grading (the corpus {what}), time added to the rest "
+            f"| median +{measured[f'diagnosis_share_{label}_median']:.0%}, "
+            f"worst +{measured[f'diagnosis_share_{label}_max']:.0%} | <= +50% (median) |"
+        )
     lines += [
         "",
         "Where the time of one all-six grading goes (cProfile, by own time):",

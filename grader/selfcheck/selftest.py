@@ -38,6 +38,7 @@ from grader.grading.compare import UNSTABLE, compare_images
 from grader.grading.exercises import Exercise
 from grader.grading.grader import Grader
 from grader.grading.mistakes import Mistake
+from grader.grading.variants import variant_states
 from grader.oracle import branch_slack
 from grader.report.formats import JUnitCase, JUnitSuite, junit_xml
 from grader.report.images import to_png
@@ -361,10 +362,57 @@ def _exercise_results(
             continue
         started = time.perf_counter()
         report = _grade(grader, source, f"{mistake.id}.vert", [number], widget)
-        outcome, message, details = judge_mistake(report, mistake, known_gaps.get((number, name)))
+        gap = known_gaps.get((number, name))
+        outcome, message, details = judge_mistake(report, mistake, gap)
+        if outcome == EQUIVALENT:
+            # Full marks is equivalence only if no state the program could set tells them apart.
+            differs = probe_difference(grader, exercise, source, widget)
+            if differs is not None:
+                outcome = KNOWN_GAP if gap is not None else FAIL
+                message = (
+                    f"full marks, but not equivalent: {differs}, and no variant of exercise {number} "
+                    f"shows it. Add a variant that does{'' if gap is None else f'. Known gap: {gap}'}"
+                )
         yield SelftestResult(
             "mistake", number, name, outcome, message, time.perf_counter() - started, details
         )
+
+
+PROBE = {
+    "name": "probe",
+    "count": 8,
+    "angle_y": [-150.0, 150.0],
+    "angle_x": [-45.0, 45.0],
+    "rotate": [30.0, 150.0],
+    "scale": [0.35, 1.9],
+    "model_ambient": [0.25, 0.7],
+    "model_specular": [0.3, 0.9],
+    "model_shininess": [3.0, 40.0],
+    "light_position": [[-2.0, 2.0], [-0.8, 2.0], [-0.5, 2.0]],
+    "light_color": [0.25, 1.0],
+    "ambient_light": [0.05, 0.45],
+}
+"""States beyond any exercise's variants, everything the program can set moved at once: where a
+mistake and the reference are told apart if anything tells them apart."""
+
+
+def probe_difference(grader: Grader, exercise: Exercise, source: str, widget: Widget) -> str | None:
+    """Where a mistake's outputs differ from the reference's under the probe states, in words;
+    None where they are the same everywhere."""
+    probing = replace(exercise, variants=(PROBE,))
+    seed = grader.settings.seed
+    for state in variant_states(probing, grader.scene, seed, widget.floor_wall_material, widget.key_moves):
+        for obj in OBJECTS:
+            mine = grader.known_outputs(source, state, obj)
+            theirs = grader.known_outputs(exercise.reference_source, state, obj)
+            colors = np.abs(np.clip(mine[0], 0, 1) - np.clip(theirs[0], 0, 1))
+            positions = np.abs(mine[1] - theirs[1])
+            if not (
+                np.nan_to_num(colors, nan=1.0).max() <= 0.5 / 255
+                and np.nan_to_num(positions, nan=1.0).max() <= 1e-4
+            ):
+                return f"its outputs differ from the reference's on the {obj} in {state.describe()}"
+    return None
 
 
 def _oracle_result(grader: Grader, exercise: Exercise, widget: Widget) -> SelftestResult:

@@ -1,5 +1,7 @@
 """The teachers' batch jobs: POST /batch queues a class's zip, GET /batch/{id} follows it and
-GET /batch/{id}/results.csv gives its results; all behind the bearer token.
+GET /batch/{id}/results.csv gives its results; all behind the bearer token. A browser (one that
+asks for text/html) gets GET /batch/{id} as the class's page, each student's page at
+GET /batch/{id}/students/{n}, their pictures rendered again when asked for.
 
 The GET handlers carry comments, not docstrings: FastAPI would publish a docstring as the
 OpenAPI description, and the API's description is kept as it was.
@@ -7,18 +9,24 @@ OpenAPI description, and the API's description is kept as it was.
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
+from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from grader.jobs.store import DONE, JobStatus
-from grader.report.classes import results_csv
+from grader.batch import StudentWork, prepare_work
+from grader.jobs.store import DONE, FAILED, JobStatus, JobStore
+from grader.report.classes import StudentResult, results_csv
+from grader.report.classpage import class_page, picture_urls, progress_page, student_page, style_source
+from grader.report.classview import class_view, copies
+from grader.report.records import STATUS_GRADED
 from grader.service.errors import JobNotDone, JobNotFound, MissingField, UploadTooLarge
 from grader.service.forms import check_multipart, seed_of
 from grader.service.grading import plan_class_zip, queue_batch
-from grader.service.state import Service, get_service
+from grader.service.headers import POLICY
+from grader.service.state import Client, Service, get_service
 
 _bearer = HTTPBearer(auto_error=False, description="The teachers' token (GRADER_TOKEN).")
 
@@ -80,13 +88,16 @@ def _job_status(service: Service, job_id: str) -> JobStatus:
     return status
 
 
-@router.get("/batch/{job_id}", summary="A batch job's progress and results")
+@router.get("/batch/{job_id}", summary="A batch job's progress and results", response_model=dict[str, Any])
 def batch_status(
-    request: Request, service: Annotated[Service, Depends(get_service)], job_id: str
-) -> dict[str, Any]:
+    request: Request, response: Response, service: Annotated[Service, Depends(get_service)], job_id: str
+) -> Any:
     # The job's progress; once done, its results as records and as CSV text.
     status = _job_status(service, job_id)
     assert service.store is not None
+    response.headers["Vary"] = "Accept"
+    if _wants_html(request):
+        return _class_page(request, service, status)
     body: dict[str, Any] = {
         "id": status.id,
         "state": status.state,
@@ -103,6 +114,85 @@ def batch_status(
         body["csv"] = results_csv(results, status.exercises)
         body["csv_url"] = str(request.url_for("batch_csv", job_id=job_id).path)
     return body
+
+
+def _wants_html(request: Request) -> bool:
+    """A browser asks for text/html first; a program (curl, httpx: */*) gets the JSON."""
+    return "text/html" in request.headers.get("accept", "")
+
+
+def _page(html: str) -> HTMLResponse:
+    """A class's or a student's page, under the service's policy plus the pages' one inline style."""
+    policy = POLICY.replace("style-src 'self'", f"style-src 'self' {style_source()}", 1)
+    return HTMLResponse(html, headers={"Content-Security-Policy": policy, "Vary": "Accept"})
+
+
+def _class_page(request: Request, service: Service, status: JobStatus) -> HTMLResponse:
+    assert service.store is not None
+    heading = f"Batch job {status.id}"
+    if status.state != DONE:
+        error = status.error or ("the job failed" if status.state == FAILED else "")
+        return _page(progress_page(heading, status.done, status.total, status.state, error))
+    results = service.store.results(status.id)
+    works = service.store.works(status.id)
+    view = class_view(
+        results,
+        {n: service.table[n].title for n in status.exercises if n in service.table},
+        {w.student: w.sources for w in works},
+    )
+    links = [
+        str(request.url_for("batch_student", job_id=status.id, number=str(n)).path)
+        for n in range(1, len(results) + 1)
+    ]
+    finished = status.finished_at.strftime("%Y-%m-%d %H:%M UTC") if status.finished_at else ""
+    seed = service.grading.seed if status.seed is None else status.seed
+    page = class_page(
+        view,
+        links.__getitem__,
+        heading=heading,
+        facts=(f"Graded {finished}, with seed {seed}.",),
+        csv_url=str(request.url_for("batch_csv", job_id=status.id).path),
+    )
+    return _page(page)
+
+
+@router.get("/batch/{job_id}/students/{number}", include_in_schema=False)
+async def batch_student(
+    request: Request, service: Annotated[Service, Depends(get_service)], job_id: str, number: int
+) -> HTMLResponse:
+    # A student's page of a finished job: their stored report, with pictures rendered now
+    # (the store keeps no pictures; the same seed renders the same ones).
+    status = await asyncio.to_thread(_job_status, service, job_id)
+    if status.state != DONE:
+        raise JobNotDone(f"the job is not finished: {status.done} of {status.total} students graded")
+    assert service.store is not None
+    results, works = await asyncio.to_thread(_job_students, service.store, job_id)
+    if not 1 <= number <= len(results):
+        raise JobNotFound(f"batch job {job_id} has no student {number}; it has {len(results)}")
+    row, work = results[number - 1], works[number - 1]
+    pictures = await _pictures(service, work, row, status.seed, Client.of(request))
+    groups = copies([w.student for w in works], {w.student: w.sources for w in works})
+    mine = tuple(g.name for g in groups if number - 1 in g.students)
+    back = str(request.url_for("batch_status", job_id=job_id).path)
+    return _page(student_page(row, pictures, back=back, groups=mine))
+
+
+def _job_students(store: JobStore, job_id: str) -> tuple[list[StudentResult], list[StudentWork]]:
+    return store.results(job_id), store.works(job_id)
+
+
+async def _pictures(
+    service: Service, work: StudentWork, row: StudentResult, seed: int | None, client: Client
+) -> dict[str, dict[str, str]]:
+    """The pictures of the student's files that were graded, by file, as data URLs."""
+    graded = {f["file"] for f in row.files if f["report"]["status"] == STATUS_GRADED}
+    prepared = prepare_work(work, service.table, seed, images=True)
+    pictures = {}
+    for shader, job in zip(work.files, prepared.jobs, strict=True):
+        if job is not None and shader.name in graded:
+            report = await service.grade(job, client)
+            pictures[shader.name] = await asyncio.to_thread(picture_urls, report.images)
+    return pictures
 
 
 @router.get(

@@ -26,7 +26,7 @@ from grader.grading.job import GradeJob
 from grader.grading.pool import PoolHealth, Runner, WorkerPool
 from grader.jobs.store import BatchRunner, JobStore
 from grader.report.catalog import catalog
-from grader.report.records import Report, format_points
+from grader.report.records import Report, format_points, mistake_headline
 from grader.service.errors import BatchDisabled, RequestError, ServiceBusy, Unauthorized
 from grader.service.settings import ServiceSettings
 
@@ -86,6 +86,7 @@ class Service:
         )
         # Points as every output writes them; a report the grader failed on has none.
         self._templates.globals["points"] = lambda x: "not graded" if x is None else format_points(x)
+        self._templates.globals["mistake_headline"] = mistake_headline
 
     @property
     def pool(self) -> Runner:

@@ -8,26 +8,39 @@ PrairieLearn) reads a submission into a `HandIn` and plans it here.
   - `exN.vert` (any case) is graded on exercise N;
   - a shader in a folder named for exercises (`Ex2_3_4`, `Ex5-6`, `exercici1`) on those, where no
     `exN.vert` covers them (one file often serves several exercises);
-  - the course skeleton's `shaders/basicLlumShader.vert`, or else the one other `.vert` nearest
-    the top, on every exercise no `exN.vert` covers;
-  - `widget.json` holds the values set on the C++ side, for every shader.
+  - the shader a Qt project's program loads (`vs.compileSourceFile(...)`), else the course
+    skeleton's `shaders/basicLlumShader.vert`, else the one other `.vert` nearest the top, on
+    every exercise no `exN.vert` covers;
+  - the values set on the C++ side (the floor/wall material, the key moves, the light's
+    uniforms) are read from the Qt project a shader belongs to (its MyGLWidget and base class,
+    see `grader.submission.cpp`), each with where it was read; a `widget.json` gives them for
+    every shader, and wins where it gives one (a disagreement with the program is said).
 - What cannot be graded is said, in words for the student and the teacher, and the rest is
   graded all the same: two candidates at the same depth, an exercise that does not exist, a
-  widget.json that does not parse, a file that is not shader text.
+  widget.json that does not parse, a file that is not shader text, a value of the program that
+  cannot be read (and why).
 """
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import PurePosixPath
 from typing import Any
 
 from grader.errors import InvalidSubmission, InvalidWidget
+from grader.submission.cpp.project import (
+    Project,
+    declared_uniforms,
+    find_projects,
+    mismatched_uniforms,
+    owner,
+)
 from grader.submission.files import HandIn
 from grader.submission.source import decode_source
-from grader.submission.widget import WIDGET_FILE, load_widget_bytes
+from grader.submission.widget import WIDGET_FILE, WIDGET_KEYS, load_widget_bytes, parse_widget
 
 SKELETON_SHADER = PurePosixPath("shaders") / "basicLlumShader.vert"
 """Where the course's skeleton keeps the vertex shader the student edits."""
@@ -48,6 +61,11 @@ class ShaderFile:
     exercises: tuple[int, ...]
     text: str | None
     problem: str = ""
+    widget: dict[str, Any] | None = None
+    """The widget values it is graded with, where its Qt project's differ from the plan's."""
+    origin: dict[str, Any] = field(default_factory=dict)
+    """Where each of those values came from (`read_from`), those that could not be read and why
+    (`unread`), and the light the program starts with (`light`: reported, not graded)."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +87,14 @@ class Plan:
     def from_dict(cls, data: dict[str, Any]) -> Plan:
         return cls(
             shaders=tuple(
-                ShaderFile(s["name"], tuple(s["exercises"]), s["text"], s.get("problem", ""))
+                ShaderFile(
+                    s["name"],
+                    tuple(s["exercises"]),
+                    s["text"],
+                    s.get("problem", ""),
+                    s.get("widget"),
+                    dict(s.get("origin", {})),
+                )
                 for s in data["shaders"]
             ),
             widget=dict(data["widget"]),
@@ -90,15 +115,16 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
         return Plan((_shader(name, wanted, data, max_source_bytes),), single=True)
     problems: list[str] = []
     widget, widget_name = _widget(handed_in, problems)
+    projects = find_projects(handed_in.files, max_source_bytes, problems)
     shaders = [p for p in handed_in.files if p.lower().endswith(".vert")]
-    found = _Found(shaders, exercises, problems)
+    found = _Found(shaders, exercises, problems, {p for project in projects for p in project.loaded})
     assigned: dict[str, list[int]] = {}
     for number in wanted:
         chosen_file = found.named(number) or found.in_folder(number)
         if chosen_file is not None:
             assigned.setdefault(chosen_file, []).append(number)
     rest = tuple(n for n in wanted if not any(n in numbers for numbers in assigned.values()))
-    lone = _lone(found.others, problems if rest else [])
+    lone = _lone(found.others, problems if rest else [], found.loaded)
     if lone is not None and rest:
         assigned.setdefault(lone, []).extend(rest)
     elif lone is not None and not chosen:
@@ -111,7 +137,8 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
         _shader(name, tuple(numbers), handed_in.files[name], max_source_bytes)
         for name, numbers in assigned.items()
     )
-    return Plan(files, widget, widget_name, tuple(problems))
+    files, sources = _programs(files, projects, widget, widget_name, problems)
+    return Plan(files, widget, ", ".join(sources) or None, tuple(problems))
 
 
 class _Found:
@@ -119,8 +146,11 @@ class _Found:
     a folder named for exercises (`Ex2_3_4`, `exercici5`, `Ex5-6`: one file serving several), or
     nothing (the skeleton's or a lone shader, for the exercises nothing else covers)."""
 
-    def __init__(self, shaders: list[str], exercises: Sequence[int], problems: list[str]) -> None:
+    def __init__(
+        self, shaders: list[str], exercises: Sequence[int], problems: list[str], loaded: set[str]
+    ) -> None:
         self.problems = problems
+        self.loaded = loaded
         self.numbered: dict[int, list[str]] = {}
         self.folders: dict[str, tuple[set[int], list[str]]] = {}
         self.others: list[str] = []
@@ -150,7 +180,7 @@ class _Found:
             return None
         folder = folders[0]
         if folder not in self._folder_choice:
-            self._folder_choice[folder] = _lone(self.folders[folder][1], self.problems)
+            self._folder_choice[folder] = _lone(self.folders[folder][1], self.problems, self.loaded)
         return self._folder_choice[folder]
 
 
@@ -196,9 +226,12 @@ def _widget(handed_in: HandIn, problems: list[str]) -> tuple[dict[str, Any], str
         return {}, None
 
 
-def _lone(others: list[str], problems: list[str]) -> str | None:
-    """The shader graded on the exercises no exN.vert covers: the skeleton's, or else the
-    one other shader nearest the top."""
+def _lone(others: list[str], problems: list[str], loaded: set[str]) -> str | None:
+    """The shader graded on the exercises no exN.vert covers: the one the program loads, the
+    skeleton's, or else the one other shader nearest the top."""
+    programs = [p for p in others if p in loaded]
+    if programs:
+        return _shallowest(programs, "shaders the programs load", problems)
     skeletons = [p for p in others if PurePosixPath(p).parts[-2:] == SKELETON_SHADER.parts]
     if skeletons:
         return _shallowest(skeletons, SKELETON_SHADER.as_posix(), problems)
@@ -228,3 +261,105 @@ def _shallowest(paths: list[str], what: str, problems: list[str]) -> str | None:
         problems.append(f"two {what}: {' and '.join(top[:2])}; keep one")
         return None
     return top[0]
+
+
+_WHAT = {
+    "floor_wall_material": "the floor/wall material",
+    "key_moves": "what K and L do",
+    "uniform_names": "the light's uniform names",
+    "light_position_space": "the space the light's position is sent in",
+}
+
+
+def _programs(
+    files: tuple[ShaderFile, ...],
+    projects: list[Project],
+    given: dict[str, Any],
+    given_name: str | None,
+    problems: list[str],
+) -> tuple[tuple[ShaderFile, ...], list[str]]:
+    """Each shader with the values of the Qt project it belongs to (widget.json's first), and
+    where the plan's values came from."""
+    sources = [given_name] if given_name else []
+    merged: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {}
+    out = []
+    for shader in files:
+        project = owner(projects, shader.name)
+        if project is None:
+            out.append(shader)
+            continue
+        if project.root not in merged:  # once per project, however many of its shaders are graded
+            merged[project.root] = _merged(project, given, given_name, problems)
+            if any(key not in given for key in merged[project.root][0]):
+                sources.append(project.label)  # it gave a value widget.json did not
+        widget, origin = merged[project.root]
+        if shader.text is not None:
+            declared = declared_uniforms(shader.text, shader.name)
+            for mine, theirs in mismatched_uniforms(project.reading, declared):
+                problems.append(
+                    f"{project.label} sets the uniform {mine}, but {shader.name} declares {theirs}: "
+                    "the shader never gets the program's value"
+                )
+        out.append(replace(shader, widget=widget, origin=origin))
+    return tuple(out), list(dict.fromkeys(sources))
+
+
+def _merged(
+    project: Project, given: dict[str, Any], given_name: str | None, problems: list[str]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A project's widget values and their origin; what could not be read, and where
+    widget.json and the program disagree, is said in `problems`."""
+    reading, label = project.reading, project.label
+    problems.extend(project.problems)
+    widget: dict[str, Any] = {}
+    read_from: dict[str, str] = {}
+    unread: dict[str, str] = {}
+    for key in WIDGET_KEYS:
+        mine, why, failed = _checked(key, project)
+        if key in given:
+            widget[key], read_from[key] = given[key], str(given_name)
+            if mine is not None and not _close(mine, given[key]):
+                problems.append(
+                    f"{given_name} gives {key} {_shown(given[key])}, but {label} sets {_shown(mine)} "
+                    f"({reading.read_from[key]}); graded with {given_name}'s"
+                )
+        elif mine is not None:
+            widget[key], read_from[key] = mine, reading.read_from[key]
+        elif why is not None:
+            unread[key] = why
+            if failed:
+                problems.append(f"{label}: {_WHAT[key]} could not be read: {why}")
+    origin: dict[str, Any] = {"read_from": read_from, "unread": unread}
+    light = {k: reading.values[k] for k in ("light_position", "light_color") if k in reading.values}
+    if light:
+        origin["light"] = light
+        read_from.update((k, reading.read_from[k]) for k in light)
+    problems.extend(f"{label}: {note}" for note in reading.notes)
+    return widget, origin
+
+
+def _checked(key: str, project: Project) -> tuple[Any, str | None, bool]:
+    """The value the program sets for `key` as widget.json would give it, or why there is none
+    and whether that is a failure to read it (rather than the program not setting it)."""
+    reading = project.reading
+    if key not in reading.values:
+        return None, reading.unread.get(key), key in reading.failed
+    try:
+        return parse_widget({key: reading.values[key]}).to_json()[key], None, False
+    except InvalidWidget as exc:  # a value widget.json could not hold either (shin 20000)
+        return None, f"{reading.read_from[key]}: {exc}", True
+
+
+def _close(mine: Any, given: Any) -> bool:
+    """Whether the program's value is widget.json's, on the parts widget.json gives."""
+    if isinstance(given, dict):
+        return isinstance(mine, dict) and all(k in mine and _close(mine[k], v) for k, v in given.items())
+    if isinstance(given, list):
+        return isinstance(mine, list) and len(mine) == len(given) and all(map(_close, mine, given))
+    if isinstance(given, int | float) and isinstance(mine, int | float):
+        return abs(mine - given) <= 1e-6
+    return bool(mine == given)
+
+
+def _shown(value: Any) -> str:
+    return json.dumps(value, separators=(", ", ": "))

@@ -1,7 +1,8 @@
 """What a student handed in, read into one shape whatever it came as: a shader file, pasted
 text, an upload, a folder (a repository, Gradescope's /autograder/submission), or a student's
-members of a class zip. Only the files discovery looks at are read (shaders and widget.json),
-each bounded in size, so a huge or hostile folder costs little.
+members of a class zip. Only the files discovery looks at are read (shaders, widget.json, and a
+Qt project's .pro and widget sources), each bounded in size, so a huge or hostile folder costs
+little.
 
     handed_in = HandIn.from_path(Path("student-repo"), max_source_bytes=256 * 1024)
 """
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from grader.errors import InvalidSubmission
+from grader.submission.cpp.project import is_project_file, is_widget_source
 from grader.submission.widget import WIDGET_FILE
 
 MAX_WIDGET_BYTES = 64 * 1024
@@ -54,13 +56,17 @@ class HandIn:
 
 
 def wanted(relative: str) -> bool:
-    """A file discovery looks at: a shader or widget values, outside hidden and build folders."""
+    """A file discovery looks at: a shader, widget values, a Qt project's .pro or widget
+    source (MyGLWidget.cpp, BL3GLWidget.h), outside hidden and build folders."""
     parts = PurePosixPath(relative).parts
     if not parts or any(p.startswith(".") or p in _SKIPPED_DIRS for p in parts[:-1]):
         return False
     if parts[-1].startswith("."):  # macOS's ._ex1.vert beside ex1.vert, editors' backups
         return False
-    return parts[-1].lower().endswith(SHADER_SUFFIX) or parts[-1] == WIDGET_FILE
+    name = parts[-1]
+    if name.lower().endswith(SHADER_SUFFIX) or name == WIDGET_FILE:
+        return True
+    return is_project_file(name) or is_widget_source(name)
 
 
 def limit(relative: str, max_source_bytes: int) -> int:

@@ -102,6 +102,10 @@ class WidgetValues(_Values):
     light_position_space: Literal["SCA", "SCO"] | None = None
 
 
+WIDGET_KEYS = tuple(WidgetValues.model_fields)
+"""The widget values' keys, in the order reports write them."""
+
+
 _MUST_BE = {
     **dict.fromkeys(("float_type", "finite_number"), "must be a number"),
     **dict.fromkeys(("string_type", "string_pattern_mismatch"), "must be a GLSL identifier"),

@@ -1,0 +1,154 @@
+"""The teacher's page of a class and each student's page, as self-contained HTML: the style is
+inline (its hash is what the service's Content-Security-Policy allows), the pictures are inline
+SVG or PNG data URLs, and nothing needs JavaScript or the network. Every text of a student's
+(folder names, file names, compiler messages) is escaped by the templates' autoescape.
+
+`grader batch --report` writes them as files; the service's GET /batch/{id} shows them."""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+from collections.abc import Callable, Mapping
+
+import numpy as np
+from jinja2 import DictLoader, Environment, StrictUndefined
+
+from grader.report import pagetemplates
+from grader.report.classes import StudentResult
+from grader.report.classview import ATTENTION, ClassView
+from grader.report.images import to_png
+from grader.report.records import (
+    STATUS_COMPILE_ERROR,
+    STATUS_ERROR,
+    STATUS_GRADED,
+    STATUS_INVALID,
+    STATUS_TIMEOUT,
+    format_points,
+    mistake_headline,
+)
+from grader.report.svgcharts import fraction_bar, histogram
+
+STATUS_WORDS = {
+    STATUS_GRADED: "graded",
+    STATUS_COMPILE_ERROR: "does not compile",
+    STATUS_TIMEOUT: "ran out of time",
+    STATUS_ERROR: "not graded: the grader failed",
+    STATUS_INVALID: "nothing to grade",
+}
+"""A student's status, in the table."""
+COUNT_WORDS = {
+    STATUS_GRADED: "graded",
+    STATUS_COMPILE_ERROR: "did not compile",
+    STATUS_TIMEOUT: "ran out of time",
+    STATUS_ERROR: "not graded (the grader failed)",
+    STATUS_INVALID: "with nothing to grade",
+}
+"""How many students had each status, in the summary."""
+SKELETON_NOTE = (
+    "The lab starts from one skeleton (basicLlumShader.vert) and the handout gives the code of "
+    "Ambient(), Difus() and Especular(), so shaders that look alike are expected: these groups "
+    "are the same once comments and whitespace are removed, for you to judge."
+)
+
+
+def style_source() -> str:
+    """The CSP source that allows the pages' one inline style element."""
+    digest = hashlib.sha256(pagetemplates.CSS.encode("utf-8")).digest()
+    return f"'sha256-{base64.b64encode(digest).decode('ascii')}'"
+
+
+def _points(value: float | None) -> str:
+    return "—" if value is None else format_points(value)
+
+
+def _exercises(numbers: tuple[int, ...] | list[int]) -> str:
+    """Exercise numbers as a reader writes them: 1–6, or 2, 5."""
+    ordered = sorted(numbers)
+    if len(ordered) > 2 and ordered == list(range(ordered[0], ordered[-1] + 1)):
+        return f"{ordered[0]}–{ordered[-1]}"
+    return ", ".join(str(n) for n in ordered)
+
+
+_env = Environment(
+    loader=DictLoader(pagetemplates.TEMPLATES), autoescape=True, undefined=StrictUndefined, trim_blocks=True
+)
+_env.globals.update(
+    points=_points,
+    mistake_headline=mistake_headline,
+    exercises=_exercises,
+    status_words=STATUS_WORDS,
+    count_words=COUNT_WORDS,
+    histogram=histogram,
+    fraction_bar=fraction_bar,
+    css=pagetemplates.CSS,
+    picture_kinds=(
+        ("student", "Theirs"),
+        ("reference", "Reference"),
+        ("difference", "Difference (red: pixels that differ)"),
+    ),
+)
+
+
+def class_page(
+    view: ClassView,
+    link: Callable[[int], str | None],
+    *,
+    heading: str,
+    facts: tuple[str, ...] = (),
+    csv_url: str | None = None,
+) -> str:
+    """The class's page. `link(i)`: the address of row i's own page (None: no page)."""
+    return _env.get_template("class.html").render(
+        view=view,
+        link=link,
+        heading=heading,
+        facts=facts,
+        csv_url=csv_url,
+        attention_titles=ATTENTION,
+        skeleton_note=SKELETON_NOTE,
+        refresh=None,
+    )
+
+
+def progress_page(heading: str, done: int, total: int, state: str, error: str, refresh_s: int = 5) -> str:
+    """What the class's page shows until the job is done: how far it is (reloading itself)."""
+    refresh = None if error else refresh_s  # a failed job will not change
+    return _env.get_template("progress.html").render(
+        heading=heading, done=done, total=total, state=state, error=error, refresh=refresh
+    )
+
+
+def student_page(
+    row: StudentResult,
+    pictures: Mapping[str, Mapping[str, str]],
+    *,
+    back: str | None,
+    groups: tuple[str, ...] = (),
+) -> str:
+    """One student's page: every file's checks, mistakes and compiler messages, and the pictures
+    (`pictures[file][image name]`, data URLs) where they were rendered; `back` leads to the class."""
+    return _env.get_template("student.html").render(
+        row=row, pictures=pictures, back=back, groups=groups, refresh=None
+    )
+
+
+def picture_urls(images: Mapping[str, np.ndarray], known: dict[bytes, str] | None = None) -> dict[str, str]:
+    """A report's pictures as PNG data URLs, by name: a student's page carries its pictures.
+    `known` keeps the URLs made so far by the pixels' digest: in a class most pictures repeat
+    (the reference, and every correct student's render and difference), and encoding is the
+    slow part."""
+    urls = {}
+    for name, pixels in sorted(images.items()):
+        digest = hashlib.blake2b(pixels.tobytes(), digest_size=16).digest() + repr(pixels.shape).encode()
+        url = known.get(digest) if known is not None else None
+        if url is None:
+            url = "data:image/png;base64," + base64.b64encode(to_png(pixels)).decode("ascii")
+            if known is not None and len(known) < _KNOWN_PICTURES:
+                known[digest] = url
+        urls[name] = url
+    return urls
+
+
+_KNOWN_PICTURES = 1000
+"""At most this many URLs are kept (~15 MB): a class of many different mistakes goes on without."""

@@ -1,0 +1,12 @@
+TEMPLATE    = app
+QT         += opengl
+
+INCLUDEPATH +=  /usr/include/glm
+INCLUDEPATH += ../../Model
+
+FORMS += MyForm.ui
+
+HEADERS += MyForm.h BL3GLWidget.h MyGLWidget.h
+
+SOURCES += main.cpp  MyForm.cpp \
+        BL3GLWidget.cpp MyGLWidget.cpp ../../Model/model.cpp
