@@ -15,7 +15,7 @@ from grader.engine.fake import REFERENCES, FakeEngine, FakeProgram, FakeShader
 from grader.engine.host import find_light_uniforms
 from grader.engine.protocol import Draw
 from grader.engine.scene import HostState, Scene
-from grader.errors import GradingTimeout
+from grader.errors import GradingTimeout, SceneError
 from grader.grading.capture import Captures, StudentRun, differences
 from grader.grading.checks import capture_check, describe_sample, image_check, run_checks
 from grader.grading.exercises import Check, Exercise
@@ -306,3 +306,11 @@ def test_a_floor_or_wall_sample_is_described_by_its_vertex(ref, states, obj, sam
         "got": [0.1, 0.2, 0.3],
     }
     assert "camera angleY" in described["where"]
+
+
+def test_a_check_that_judges_no_sample_is_the_teachers_error(ref, engine, scene, ex2, states) -> None:
+    """The floor's default material has no specular term: a check of the specular highlight on
+    the floor would pass whatever the shader does, so it is refused, naming the check."""
+    check = replace(named(ex2, "specular"), variants=("default",), objects=("floor",))
+    with pytest.raises(SceneError, match=r"exercise 2's check 'specular' judges no sample on this model"):
+        capture_check(ref, ex2, check, states, student(engine, scene, "fake: ex2"), FOREVER)

@@ -86,3 +86,26 @@ def test_a_concept_owned_twice_is_refused(tmp_path: Path) -> None:
     )
     with pytest.raises(SceneError, match=r"concept 'position' is owned by more than one check"):
         load_exercises(scenes, ROOT / "reference_shaders")
+
+
+def test_a_bad_scene_or_mistakes_file_says_the_key_too(tmp_path: Path) -> None:
+    from grader.engine.scene import Scene
+    from grader.grading.mistakes import load_mistakes
+
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "scenes", scenes)
+    scene = scenes / "scene.toml"
+    scene.write_text(
+        scene.read_text(encoding="utf-8").replace("aspect = 1.0", "aspect = -1.0"), encoding="utf-8"
+    )
+    with pytest.raises(SceneError, match=r"scene\.toml: camera\.aspect: Input should be greater than 0"):
+        Scene.load(scenes)
+    mistakes = scenes / "mistakes.toml"
+    text = mistakes.read_text(encoding="utf-8").replace(
+        'title = "The ambient term is missing"', 'titel = "x"'
+    )
+    mistakes.write_text(text, encoding="utf-8")
+    with pytest.raises(
+        SceneError, match=r"mistake 'ambient_missing'\.titel: remove it or check its spelling"
+    ):
+        load_mistakes(scenes, ROOT / "reference_shaders")

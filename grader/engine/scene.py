@@ -16,6 +16,7 @@ from pyglm import glm
 
 from grader.engine.model import Material, Model, read_obj
 from grader.errors import SceneError
+from grader.schemas import SceneSpec, validated
 
 Vec3 = tuple[float, float, float]
 OBJECTS = ("figure", "floor", "wall")
@@ -119,6 +120,7 @@ class Scene:
         path = scenes_dir / "scene.toml"
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
+            validated(data, str(path), SceneSpec)
             model_file = model_path or (scenes_dir / data["model"]["path"])
             camera, light, fw, names = data["camera"], data["light"], data["floor_wall"], data["interface"]
             return cls(

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from grader.engine.scene import OBJECTS, HostState
-from grader.errors import GradingTimeout
+from grader.errors import GradingTimeout, SceneError
 from grader.grading.capture import StudentRun, differences
 from grader.grading.compare import (
     IMAGE_PASS_FRACTION,
@@ -100,6 +100,14 @@ def capture_check(
                 i = int(np.argmax(error[~good]))
                 if worst is None or error[~good][i] > worst[0]:
                     worst = (float(error[~good][i]), state, obj, int(bad[i]), got[bad[i]], want[bad[i]])
+    if total + left_out == 0:
+        # Nothing to judge: the check would pass whatever the shader does.
+        raise SceneError(
+            f"exercise {exercise.number}'s check {check.name!r} judges no sample on this model "
+            f"({ref.scene.model_path.name}): its 'where' {check.where!r} selects no vertex of "
+            f"{', '.join(objects)} in its variants {', '.join(check.variants)}; give it other variants, "
+            "objects or 'where' in the exercise's file"
+        )
     return _capture_result(ref, check, run, ok, total, left_out, worst, failing), left_out
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from grader.errors import SceneError, UnknownExercise
-from grader.grading.schema import validated
 from grader.report.records import CheckResult, ExerciseResult
+from grader.schemas import validated
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from grader.errors import SceneError
 from grader.grading.exercises import Exercise
+from grader.schemas import MistakesSpec, validated
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,7 @@ def load_mistakes(scenes_dir: Path, reference_dir: Path) -> tuple[Mistake, ...]:
         return ()
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+        validated(data, str(path), MistakesSpec)
         mistakes = tuple(
             Mistake(
                 id=str(m["id"]),

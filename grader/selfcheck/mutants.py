@@ -21,12 +21,11 @@ from grader.grading.grader import Grader
 from grader.submission.source import Source
 from grader.submission.widget import Widget, parse_widget
 
-# The widget values a correct student gives (the C++ side of exercises 3 and 6).
+# The widget values a correct student gives (the C++ side of exercises 3 and 6). No light space:
+# mutants are graded as a student's shader is, and the references' "// in SCA" says it.
 CORRECT_WIDGET = {
     "floor_wall_material": {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100},
     "key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]},
-    # The reference's program passes posFocus in SCA; a mutant must not be excused as SCO.
-    "light_position_space": "SCA",
 }
 
 

@@ -1,10 +1,11 @@
-"""What an exercise file may say, checked when it is loaded (pydantic): an unknown key, a value
-of the wrong type, a range that cannot be sampled, a key that is not K or L, a concept that does
-not exist. Each is a SceneError naming the file, the key and the fix, never ignored."""
+"""What the data files in scenes/ may say (the scene, each exercise, the known mistakes), checked
+when they are loaded (pydantic): an unknown key, a value of the wrong type, a range that cannot
+be sampled, a key that is not K or L, a concept that does not exist. Each is a SceneError naming
+the file, the key and the fix, never ignored."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
@@ -105,10 +106,78 @@ class ExerciseSpec(_Strict):
     check: list[CheckSpec] = []
 
 
-def validated(data: dict[str, Any], where: str) -> ExerciseSpec:
-    """The exercise file's content, checked; a SceneError says what is wrong, where, and the fix."""
+class MaterialSpec(_Strict):
+    amb: Vec3
+    diff: Vec3
+    spec: Vec3
+    shin: Annotated[float, Field(ge=0)]
+
+
+class QuadSpec(_Strict):
+    vertices: Annotated[list[Vec3], Field(min_length=3)]
+    normal: Vec3
+
+
+class FloorWallSpec(_Strict):
+    material: MaterialSpec
+    reference_plastic: MaterialSpec
+    floor: QuadSpec
+    wall: QuadSpec
+
+
+class CameraSpec(_Strict):
+    radius: Annotated[float, Field(gt=0)]
+    fov_degrees: Annotated[float, Field(gt=0, lt=180)]
+    aspect: Annotated[float, Field(gt=0)]
+    clear_color: Vec3
+
+
+class LightSpec(_Strict):
+    position: Vec3
+    color: Vec3
+    ambient: Vec3
+
+
+class InterfaceSpec(_Strict):
+    attributes: dict[str, Annotated[int, Field(ge=1, le=4)]]
+    normal_matrix_names: list[str]
+    light_position_names: list[str]
+    light_color_names: list[str]
+    ambient_light_names: list[str]
+
+
+class ModelSpec(_Strict):
+    path: str
+
+
+class SceneSpec(_Strict):
+    model: ModelSpec
+    camera: CameraSpec
+    light: LightSpec
+    floor_wall: FloorWallSpec
+    interface: InterfaceSpec
+
+
+class MistakeSpec(_Strict):
+    id: str
+    title: str
+    message: str = ""
+    replace: list[tuple[str, str]] = []
+    source: str | None = None
+
+
+class MistakesSpec(_Strict):
+    mistake: list[MistakeSpec] = []
+
+
+Spec = TypeVar("Spec", bound=BaseModel)
+
+
+def validated(data: dict[str, Any], where: str, spec: type[Spec] = ExerciseSpec) -> Spec:  # type: ignore[assignment]
+    """A data file's content, checked against its spec (an exercise's by default); a SceneError
+    says what is wrong, where, and the fix."""
     try:
-        return ExerciseSpec.model_validate(data)
+        return spec.model_validate(data)
     except ValidationError as error:
         problems = []
         for problem in error.errors():
@@ -129,7 +198,7 @@ def _key(data: Any, loc: tuple[Any, ...]) -> list[str]:
     for part in loc:
         if isinstance(part, int) and isinstance(node, list):
             item = node[part] if part < len(node) else None
-            name = item.get("name") if isinstance(item, dict) else None
+            name = (item.get("name") or item.get("id")) if isinstance(item, dict) else None
             out[-1] = f"{out[-1]} {name!r}" if name else f"{out[-1]}[{part}]"
             node = item
         else:
