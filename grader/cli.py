@@ -14,11 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import click
-from tqdm import tqdm
 
 from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError
 from grader.grading.exercises import select
-from grader.grading.pool import WorkerPool
+from grader.grading.oneshot import ForkRunner
 from grader.report.catalog import catalog
 from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, prairielearn_not_gradable, render, to_junit
 from grader.report.images import save_images
@@ -167,8 +166,10 @@ def grade(
         values = load_widget_file(widget) if widget is not None else None
         _check_model(settings)
         pictures = images is not None or fmt == "prairielearn"
-        with WorkerPool(settings, jobs=1, warm=False) as pool:
-            result = grade_submission(handed_in, pool, exercises=exercises, widget=values, images=pictures)
+        # No worker pool: one child forked from here grades what was asked, nothing more.
+        result = grade_submission(
+            handed_in, ForkRunner(settings), exercises=exercises, widget=values, images=pictures
+        )
     except UsageError as exc:
         if fmt == "prairielearn":  # PrairieLearn shows a grading failure where results are missing
             _emit(json.dumps(prairielearn_not_gradable(str(exc))), out)
@@ -272,7 +273,10 @@ def batch(
 ) -> None:
     """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
     for all six, and widget.json)."""
+    from tqdm import tqdm
+
     from grader.batch import ClassPages, discover_class, grade_class
+    from grader.grading.pool import WorkerPool
     from grader.report.classes import results_csv, results_json
     from grader.submit import exercise_table
 

@@ -17,12 +17,11 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from grader.errors import InvalidSubmission
 from grader.grading.exercises import Exercise, load_exercises, select
 from grader.grading.job import GradeJob
-from grader.grading.pool import Runner
 from grader.report.records import (
     STATUS_INVALID,
     STATUS_TIMEOUT,
@@ -37,6 +36,9 @@ from grader.submission.files import HandIn
 from grader.submission.source import Source
 from grader.submission.widget import Widget
 
+if TYPE_CHECKING:  # the pool (pebble) is not needed by a one-shot grading
+    from grader.grading.pool import Runner
+
 
 @dataclass(frozen=True)
 class Prepared:
@@ -50,7 +52,12 @@ class Prepared:
         """The submission's report from its jobs' reports, in the order of `jobs`."""
         graded = []
         for shader, report in zip(self.plan.shaders, reports, strict=True):
-            graded.append(GradedShader(shader.name, shader.exercises, report or self._unreadable(shader)))
+            values = self.plan.widget if shader.widget is None else shader.widget
+            origin = shader.origin
+            if not origin and self.plan.widget_name:  # every value from the one widget.json
+                origin = {"read_from": dict.fromkeys(values, self.plan.widget_name)}
+            report = report or self._unreadable(shader)
+            graded.append(GradedShader(shader.name, shader.exercises, report, dict(values), origin))
         return SubmissionReport(
             graded, self.plan.widget_name, list(self.plan.problems), self.plan.single, seconds
         )

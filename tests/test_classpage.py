@@ -312,8 +312,35 @@ def test_a_browser_gets_the_class_page_and_each_students_page(service):
         assert client.get(f"/batch/{job}/students/{missing}", headers=BROWSER).status_code == 404
     as_before = client.get(f"/batch/{job}", headers=AUTH)  # a program still gets the JSON
     assert as_before.json()["results"][1]["student"] == "ana" and as_before.headers["Vary"] == "Accept"
-    assert client.get(f"/batch/{job}", headers={"Accept": "text/html"}).status_code == 401
-    assert client.get(links[0], headers={"Accept": "text/html"}).status_code == 401
+    # A browser with no token is sent to sign in, and comes back where it was going.
+    unsigned = client.get(f"/batch/{job}", headers={"Accept": "text/html"}, follow_redirects=False)
+    assert unsigned.status_code == 303 and unsigned.headers["location"] == f"/sign-in?next=/batch/{job}"
+    assert client.get(f"/batch/{job}", headers={"Accept": "application/json"}).status_code == 401
+
+
+def test_a_teachers_browser_signs_in_once_and_reads_the_pages(service):
+    client, _ = service
+    job = finished_job(client, {"ana": {"ex1.vert": b"#version 330 core\nvoid main() {}\n"}})
+    form = client.get(f"/sign-in?next=/batch/{job}")
+    assert form.status_code == 200 and 'name="token"' in form.text and f'value="/batch/{job}"' in form.text
+    assert_safe_and_self_contained(form.text)
+    wrong = client.post("/sign-in", data={"token": "guess", "next": f"/batch/{job}"}, follow_redirects=False)
+    assert wrong.status_code == 401 and 'id="sign-in-error"' in wrong.text
+    assert "grader_teacher" not in client.cookies
+    right = client.post("/sign-in", data={"token": TOKEN, "next": f"/batch/{job}"}, follow_redirects=False)
+    assert right.status_code == 303 and right.headers["location"] == f"/batch/{job}"
+    cookie = right.headers["set-cookie"]
+    assert "HttpOnly" in cookie and "SameSite=strict" in cookie and "Path=/batch" in cookie
+    assert cookie.split(";")[0].split("=", 1)[1] != TOKEN  # a digest of the token, not the token
+    page = client.get(f"/batch/{job}", headers={"Accept": "text/html"})
+    assert page.status_code == 200 and 'id="count-students">1<' in page.text
+    # The sign-in reads pages; it queues nothing (POST /batch needs the bearer token).
+    queued = client.post("/batch", files={"zip": ("c.zip", class_zip({"bo": {"ex1.vert": b"x"}}))})
+    assert queued.status_code == 401
+    elsewhere = client.post(
+        "/sign-in", data={"token": TOKEN, "next": "https://evil.example/"}, follow_redirects=False
+    )
+    assert elsewhere.headers["location"] == "/batch"
 
 
 def test_the_class_page_of_a_running_job_says_how_far_it_is_and_reloads(service):

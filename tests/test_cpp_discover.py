@@ -215,3 +215,28 @@ def test_grader_batch_grades_a_class_of_qt_projects_by_what_their_programs_do(tm
     assert checks["cid", 3, "material"]["passed"]  # the old skeleton's locals
     assert checks["cid", 6, "keys"]["details"]["mistake"] == "no_key_moves"
     assert float(rows["ana"]["ex6"]) > float(rows["bob"]["ex6"])
+
+
+def test_the_json_report_carries_the_widget_values_used_and_where_each_came_from(grader):
+    from grader import LocalRunner, grade_submission
+
+    report = grade_submission(HandIn(project_files("base"), "ana"), LocalRunner(grader), exercises=[3, 6])
+    (shader,) = report.to_dict(timing=False)["shaders"]
+    used = shader["widget"]
+    assert used["floor_wall_material"] == BLUE and used["key_moves"] == KEYS
+    assert used["uniform_names"] == NAMES and used["light_position_space"] == "SCA"
+    assert used["read_from"]["floor_wall_material"] == "MyGLWidget.cpp:66-69"
+    assert used["read_from"]["key_moves"].startswith("K: MyGLWidget.cpp:") and used["unread"] == {}
+    plain = grade_submission(
+        HandIn(
+            {
+                "ex3.vert": (REFERENCES / "ex3.vert").read_bytes(),
+                "widget.json": json.dumps({"key_moves": KEYS}).encode(),
+            },
+            "bo",
+        ),
+        LocalRunner(grader),
+    )
+    (shader,) = plain.to_dict(timing=False)["shaders"]
+    assert shader["widget"]["key_moves"] == KEYS and shader["widget"]["floor_wall_material"] is None
+    assert shader["widget"]["read_from"] == {"key_moves": "widget.json"}

@@ -289,3 +289,19 @@ def test_diagnose_puts_a_loop_before_a_named_mistake_before_nan_before_a_judged_
         clear()
     order.append(diagnose(ref, ex2, run, result, states, FOREVER).mistake)
     assert order == ["endless_loop", "ambient_missing", "nan_output", "swapped_keys", None]
+
+
+def test_a_check_of_the_program_naming_the_same_mistake_is_not_charged_twice(ref, engine, exercises) -> None:
+    """A light fixed in the shader: exercise 5's uniforms check names it (no posFocus uniform)
+    and the model explains it; the light's check pays, the uniforms check does not again."""
+    ex5 = exercises[5]
+    states = ref.states(ex5, Widget(), SETTINGS.seed)
+    program = engine.compile("fake: ex5 light_position=1,0,1")
+    run = StudentRun(program, find_light_uniforms(program.interface, ref.scene), "SCA", Captures(False))
+    checks, left_out = run_checks(ref, ex5, states, run, Widget(), FOREVER)
+    before = scoring.exercise_result(ex5, checks, left_out)
+    assert {c.name for c in before.checks if not c.passed} >= {"uniforms", "light_position"}
+    after = diagnose(ref, ex5, run, before, states, FOREVER)
+    assert after.mistake is not None and after.mistake.id == "light_hardcoded"
+    assert {c.name for c in after.checks if not c.passed} == {"light_position"}
+    assert next(c for c in after.checks if c.name == "uniforms").details["explained_by"] == "light_hardcoded"

@@ -168,8 +168,8 @@ def test_a_reference_gets_full_marks(lab: Grader, number: int) -> None:
         (1, "normal=model_view", {"normals"}, "no_normal_matrix"),
         # Explained by one mistake: only the check that owns it loses points.
         (1, "light_view=off", {"scene_light"}, "light_not_in_sco"),
-        # The colour fixed: its check, and the uniforms check (it is no uniform).
-        (5, "light_color=0.8,0.8,0.8", {"uniforms", "light_color"}, "light_color_ignored"),
+        # The colour fixed: its check, once (the uniforms check names the same mistake).
+        (5, "light_color=0.8,0.8,0.8", {"light_color"}, "light_color_ignored"),
     ],
 )
 def test_one_knob_fails_the_checks_that_target_it(

@@ -73,7 +73,12 @@ def explained(
     kinds = {c.name: c.kind for c in exercise.checks}
     checks = []
     for check in result.checks:
-        if not priced or kinds.get(check.name) in JUDGED_KINDS:
+        if priced and kinds.get(check.name) in JUDGED_KINDS and check.details.get("mistake") in ids:
+            # A check of the program's side that names the same mistake (the light no uniform):
+            # the owner already charges it.
+            details = {**check.details, "explained_by": mistake_id}
+            checks.append(replace(check, score=check.max_score, passed=True, message="", details=details))
+        elif not priced or kinds.get(check.name) in JUDGED_KINDS:
             checks.append(check)
         elif check.name in owners:
             knob_id, knob_title, knob_message = owners[check.name]

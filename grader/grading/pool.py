@@ -14,7 +14,6 @@ import logging
 import math
 import multiprocessing
 import os
-import resource
 import threading
 import time
 from collections import deque
@@ -28,18 +27,25 @@ from typing import Any, Protocol
 from pebble import ProcessExpired, ProcessPool
 
 from grader.cpus import process_cpus
-from grader.grading.compile import bound_compiles_here, stopped_report
-from grader.grading.exercises import load_exercises, select
+from grader.grading.compile import bound_compiles_here
+from grader.grading.exercises import load_exercises
 from grader.grading.job import GradeJob
-from grader.report.records import STATUS_ERROR, STATUS_TIMEOUT, Finding, Report
+from grader.grading.worker import (
+    KILL_GRACE_S,
+    died_report,
+    failure_report,
+    grade_job,
+    grader_fault,
+    killed_report,
+    start_worker,
+)
+from grader.report.records import STATUS_ERROR, Report
 from grader.settings import Settings
-from grader.submission.widget import parse_widget
+from grader.submission.source import Source
+from grader.submission.widget import Widget
 
 logger = logging.getLogger(__name__)
 
-# Time a worker gets past the grading's own deadline before it is killed: the deadline is
-# checked between draws, so only a draw that never returns needs the kill.
-KILL_GRACE_S = 5.0
 DEADLINE_MARGIN_S = 15.0
 """Time a job handed to a worker gets past its limit and kill grace (a new worker's start
 included) before the pool answers it itself: pebble should have stopped it long before."""
@@ -71,40 +77,18 @@ _grader: Any = None
 _settings: Any = None
 
 
-def _start_worker(settings: Settings, warm: bool = True) -> None:
+def _start_worker(settings: Settings) -> None:
     global _grader, _settings
-    from grader.grading.grader import Grader
-
     _settings = settings
-    if settings.worker_memory_mb:
-        # A shader that makes the driver allocate without end fails here, not the machine.
-        limit = settings.worker_memory_mb * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    if "MESA_SHADER_CACHE_DIR" not in os.environ:
-        # The user's cache, never the package's folder (site-packages when installed); none
-        # where it cannot be written.
-        base = os.environ.get("XDG_CACHE_HOME", "")
-        if not os.path.isabs(base):
-            base = os.path.join(os.path.expanduser("~"), ".cache")
-        cache = os.path.join(base, "grader", "mesa")
-        try:
-            if os.path.isabs(cache):
-                os.makedirs(cache, exist_ok=True)
-                if os.access(cache, os.W_OK | os.X_OK):
-                    os.environ["MESA_SHADER_CACHE_DIR"] = cache
-        except OSError:
-            pass
-    _grader = Grader(settings)
-    if warm:
-        _grader.warm()
+    _grader = start_worker(settings)
 
 
-def _init_worker(settings: Settings, warm: bool, events: Any, generation: int) -> None:
+def _init_worker(settings: Settings, events: Any, generation: int) -> None:
     """pebble's initializer: starts the worker, telling the pool on `events` (a pipe, where a small
     message is one atomic write) that it starts, then that it is ready or why it failed."""
     _tell(events, generation, "start")
     try:
-        _start_worker(settings, warm)
+        _start_worker(settings)
     except BaseException as exc:
         why = "out of memory" if isinstance(exc, MemoryError) else f"{type(exc).__name__}: {exc}"[:240]
         if settings.worker_memory_mb:  # under a limit: a failure may be the limit's doing
@@ -123,7 +107,7 @@ def _run_job(job: GradeJob) -> Report:
     global _grader
     bound_compiles_here()  # a compile past its bounds ends this worker (see report_of)
     if _grader is None:  # the last job failed: start again with a fresh context
-        _start_worker(_settings, warm=False)
+        _start_worker(_settings)
     assert _grader is not None
     try:
         return grade_job(_grader, job)
@@ -132,38 +116,6 @@ def _run_job(job: GradeJob) -> Report:
         _grader.close()
         _grader = None
         raise
-
-
-def grade_job(grader: Any, job: GradeJob) -> Report:
-    """Runs one job on a Grader."""
-    return grader.grade(
-        job.source, job.exercises or None, parse_widget(job.widget or None), job.seed, job.images
-    )
-
-
-def failure_report(settings: Settings, job: GradeJob, status: str, message: str) -> Report:
-    """The answer for a job whose worker was killed or died: every exercise at 0, saying why."""
-    exercises = select(
-        load_exercises(settings.scenes_dir, settings.reference_dir), list(job.exercises) or None
-    )
-    return Report.failed(
-        [e.ungraded(message, status) for e in exercises],
-        status,
-        findings=[Finding(status, message)],
-        seed=settings.seed if job.seed is None else job.seed,
-    )
-
-
-def grader_fault(settings: Settings, job: GradeJob, exc: Exception) -> Report:
-    """The answer for a job the grader itself failed on (a bug, not the student's doing)."""
-    logger.error("the grader failed on %s", job.source.name, exc_info=exc)  # the worker's traceback too
-    return failure_report(
-        settings,
-        job,
-        STATUS_ERROR,
-        f"The grader failed on this submission ({type(exc).__name__}: {exc}). It was not "
-        "graded; please report this.",
-    )
 
 
 class PoolFault(Exception):
@@ -176,28 +128,13 @@ def report_of(settings: Settings, job: GradeJob, future: Any) -> Report:
     try:
         return future.result()
     except FutureTimeout:
-        status, message = (
-            STATUS_TIMEOUT,
-            (
-                f"Grading stopped at the time limit ({settings.time_limit_s:g} s): a draw never finished. "
-                "Look for a loop that never ends."
-            ),
-        )
+        return killed_report(settings, job)
     except ProcessExpired as exc:
-        if (stopped := stopped_report(settings, job, exc.exitcode)) is not None:
-            return stopped  # the worker ended itself while compiling: a compile error
-        status, message = (
-            STATUS_ERROR,
-            (
-                f"The grading worker died (exit code {exc.exitcode}) while running this shader, e.g. the "
-                "driver crashed or memory ran out. The shader was not graded."
-            ),
-        )
+        return died_report(settings, job, exc.exitcode)
     except PoolFault as exc:
-        status, message = STATUS_ERROR, str(exc)
+        return failure_report(settings, job, STATUS_ERROR, str(exc))
     except Exception as exc:  # a fault of the grader's own; the worker starts afresh
         return grader_fault(settings, job, exc)
-    return failure_report(settings, job, status, message)
 
 
 @dataclass(frozen=True)
@@ -218,6 +155,21 @@ class _Job:
     deadline: float = 0.0
 
 
+WARMING = "\0warming"
+"""The queue's line of warm-up jobs (`WorkerPool(warm=True)`): no client is named so."""
+
+
+def warm_up_jobs(settings: Settings) -> list[GradeJob]:
+    """The jobs that compute the reference side of every exercise in a worker (what
+    `Grader.warm` grades), as jobs, so that a worker takes students' jobs between them."""
+    from grader.engine.scene import Scene
+
+    scene = Scene.load(settings.scenes_dir, settings.model_path)
+    widget = Widget(floor_wall_material=scene.reference_plastic).to_json()
+    exercises = load_exercises(settings.scenes_dir, settings.reference_dir)
+    return [GradeJob(Source(e.reference_source, f"ex{n}.vert"), (n,), widget) for n, e in exercises.items()]
+
+
 class _FairQueue:
     """The jobs waiting for a worker, in one line per client, taken in turns: one client's many
     jobs do not hold back another client's one. A job cancelled while it waits is dropped."""
@@ -233,19 +185,23 @@ class _FairQueue:
         (line.appendleft if first else line.append)(item)
 
     def take(self) -> _Job | None:
-        """The next job in turn not cancelled, now marked running (no longer cancellable)."""
+        """The next job in turn not cancelled, now marked running (no longer cancellable); a
+        warm-up job only when no other waits."""
         while self._lines:
-            client, line = next(iter(self._lines.items()))
+            client = next((c for c in self._lines if c != WARMING), WARMING)
+            line = self._lines.pop(client)
             item = line.popleft()
-            del self._lines[client]
             if line:
                 self._lines[client] = line  # to the back of the turn
             if item.future.running() or item.future.set_running_or_notify_cancel():
                 return item
         return None
 
+    def items(self) -> list[_Job]:
+        return [item for line in self._lines.values() for item in line]
+
     def drain(self) -> list[_Job]:
-        items = [item for line in self._lines.values() for item in line]
+        items = self.items()
         self._lines.clear()
         return items
 
@@ -307,17 +263,19 @@ class WorkerPool:
         jobs: int | None = None,
         max_tasks: int = 1000,
         kill_grace_s: float = KILL_GRACE_S,
-        warm: bool = True,
+        warm: bool = False,
         margin_s: float = DEADLINE_MARGIN_S,
         start_failures: int = START_FAILURES,
     ) -> None:
-        """`warm`: each worker computes the reference side of every exercise when it starts
-        (worth it for a service or a batch, not for one grading). `margin_s`, `start_failures`:
-        see DEADLINE_MARGIN_S and START_FAILURES. `settings` is read again at each rebuild."""
+        """`warm`: each worker, once it has started, computes the reference side of every
+        exercise, an exercise a job, while no student's job waits (worth it for a service; a batch
+        computes what its students need as they need it). `margin_s`, `start_failures`: see
+        DEADLINE_MARGIN_S and START_FAILURES. `settings` is read again at each rebuild."""
         self.settings = settings
         self.kill_grace_s, self.margin_s = kill_grace_s, margin_s
         self.workers = jobs or process_cpus()
-        self._max_tasks, self._warm, self._start_failures = max_tasks, warm, start_failures
+        self._max_tasks, self._start_failures = max_tasks, start_failures
+        self._warm_jobs = warm_up_jobs(settings) if warm else []
         self._context = multiprocessing.get_context("spawn")
         self._events, self._events_in = self._context.Pipe(duplex=False)
         self._lock = threading.RLock()
@@ -380,7 +338,7 @@ class WorkerPool:
         return [p.pid for p in _processes(pool) if p.pid is not None] if pool is not None else []
 
     def close(self) -> None:  # waits for the jobs given (each bounded by its deadline), then stops
-        while not self._closed and (self._running or len(self._queue)):
+        while not self._closed and any(i.client != WARMING for i in [*self._running, *self._queue.items()]):
             time.sleep(0.05)
         self.stop()
 
@@ -428,7 +386,7 @@ class WorkerPool:
             max_workers=self.workers,
             max_tasks=self._max_tasks,
             initializer=_init_worker,
-            initargs=(self.settings, self._warm, self._events_in, self._generation),
+            initargs=(self.settings, self._events_in, self._generation),
             context=self._context,
         )
         try:
@@ -498,6 +456,8 @@ class WorkerPool:
                 for item in self._running:
                     item.deadline = min(item.deadline, time.monotonic() + self.deadline_s)
                 self._failures, self._failure, self._down, self._backoff = 0, "", "", RETRY_S[0]
+                for job in self._warm_jobs:  # nobody waits for them: their futures go unread
+                    self._queue.put(_Job(job, Future(), WARMING))
                 self._pump()
             else:
                 self._failure = reason or "its initializer failed"

@@ -119,6 +119,11 @@ def progress_page(heading: str, done: int, total: int, state: str, error: str, r
     )
 
 
+def sign_in_form(target: str, error: str) -> str:
+    """The form a teacher's browser signs in with before it reads `target`, a batch page."""
+    return _env.get_template("sign_in.html").render(target=target, error=error, refresh=None)
+
+
 def student_page(
     row: StudentResult,
     pictures: Mapping[str, Mapping[str, str]],

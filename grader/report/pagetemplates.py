@@ -255,4 +255,25 @@ _PROGRESS = """{% extends "base.html" %}
 {% endblock %}
 """
 
-TEMPLATES = {"base.html": _BASE, "class.html": _CLASS, "student.html": _STUDENT, "progress.html": _PROGRESS}
+_SIGN_IN = """{% extends "base.html" %}
+{% block title %}Sign in: the class pages{% endblock %}
+{% block body %}
+<h1>The class pages are the teachers'</h1>
+<form method="post" action="/sign-in">
+<p><label>The teachers' token (GRADER_TOKEN)
+<input type="password" name="token" autocomplete="current-password" required></label>
+<input type="hidden" name="next" value="{{ target }}"> <button type="submit" id="sign-in">Sign in</button></p>
+{% if error %}<p class="fail" id="sign-in-error">{{ error }}</p>{% endif %}
+<p>This browser then keeps a sign-in for the batch pages only; programs send the token as
+<code>Authorization: Bearer</code>.</p>
+</form>
+{% endblock %}
+"""
+
+TEMPLATES = {
+    "base.html": _BASE,
+    "class.html": _CLASS,
+    "student.html": _STUDENT,
+    "progress.html": _PROGRESS,
+    "sign_in.html": _SIGN_IN,
+}

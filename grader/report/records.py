@@ -174,6 +174,23 @@ class GradedShader:
     """The shader's path inside the submission."""
     exercises: tuple[int, ...]
     report: Report
+    widget: dict[str, Any] = field(default_factory=dict)
+    """The widget values it was graded with (as widget.json writes them)."""
+    origin: dict[str, Any] = field(default_factory=dict)
+    """Where each came from (`read_from`: the widget.json, or the C++ lines of a Qt project), and
+    what could not be read and why (`unread`)."""
+
+    def widget_used(self) -> dict[str, Any]:
+        """The report's `widget` object: every value the grading used, null where none was
+        given, with where each came from."""
+        return {
+            "floor_wall_material": self.widget.get("floor_wall_material"),
+            "key_moves": self.widget.get("key_moves"),
+            "uniform_names": dict(self.widget.get("uniform_names", {})),
+            "light_position_space": self.widget.get("light_position_space"),
+            "read_from": dict(self.origin.get("read_from", {})),
+            "unread": dict(self.origin.get("unread", {})),
+        }
 
 
 @dataclass
@@ -238,7 +255,10 @@ class SubmissionReport:
             "max_score": self.max_score,
             "status": self.status,
             "widget": self.widget,
-            "shaders": [{"file": s.name, **s.report.to_dict(timing=timing)} for s in self.shaders],
+            "shaders": [
+                {"file": s.name, "widget": s.widget_used(), **s.report.to_dict(timing=timing)}
+                for s in self.shaders
+            ],
         }
         if self.problems:
             data["problems"] = list(self.problems)

@@ -28,8 +28,9 @@ from grader.cpus import process_cpus
 from grader.engine.host import find_light_uniforms, make_draw
 from grader.engine.scene import DRAWN
 from grader.grading.grader import Grader
-from grader.grading.pool import GradeJob, WorkerPool
+from grader.grading.pool import GradeJob, WorkerPool, warm_up_jobs
 from grader.report.records import Report
+from grader.selfcheck.coldstart import cold_rows, cold_starts
 from grader.settings import DEFAULT_SCENES, Settings
 from grader.submission.source import Source
 from grader.submission.widget import Widget, parse_widget
@@ -193,10 +194,9 @@ def batch_seconds(cases: list[Case], jobs: int, passes: int = PASSES, own_widget
     settings = Settings()
     rng = random.Random(settings.seed)
     with WorkerPool(settings, jobs=jobs) as pool:
-        warm = [
-            pool.submit(GradeJob(_fresh(cases[0].source), cases[0].exercises, cases[0].widget))
-            for _ in range(jobs)
-        ]
+        # Every exercise's reference side once per worker, as far as the pool spreads the jobs
+        # (a worker that has one answers its copy at once and takes the next).
+        warm = [pool.submit(job) for job in warm_up_jobs(settings) * jobs]
         for future in warm:
             future.result()
         started = time.perf_counter()
@@ -267,6 +267,7 @@ def targets(cases: list[Case], passes: int = PASSES) -> tuple[dict[str, float], 
     results[f"batch_own_widgets_jobs{jobs}_s_per_shader"] = batch_seconds(
         cases, jobs, passes, own_widgets=True
     )
+    results.update({f"cold_{k}": v for k, v in cold_starts(results["floor_s"], runs=passes).items()})
     return results, out.getvalue()
 
 
@@ -359,6 +360,7 @@ def run_bench(out: Path, quick: bool = False) -> str:
             f"| median +{measured[f'diagnosis_share_{label}_median']:.0%}, "
             f"worst +{measured[f'diagnosis_share_{label}_max']:.0%} | <= +50% (median) |"
         )
+    lines += cold_rows(measured)
     lines += [
         "",
         "Where the time of one all-six grading goes (cProfile, by own time):",

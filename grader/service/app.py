@@ -78,6 +78,7 @@ def create_app(settings: ServiceSettings | None = None, *, pool: Runner | None =
     app.include_router(grading_routes.router)
     app.include_router(pages.router)
     app.include_router(batch_routes.router)
+    app.include_router(batch_routes.sign_in_router)
     app.mount("/static", StaticFiles(directory=_STATIC), name="static")
     if settings.api_docs:
         add_docs_pages(app)

@@ -10,16 +10,26 @@ OpenAPI description, and the API's description is kept as it was.
 from __future__ import annotations
 
 import asyncio
+import hashlib
+import hmac
 from typing import Annotated, Any
+from urllib.parse import quote
 
-from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
+from fastapi import APIRouter, Depends, File, Form, HTTPException, Request, Response, UploadFile
 from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from grader.batch import StudentWork, prepare_work
 from grader.jobs.store import DONE, FAILED, JobStatus, JobStore
 from grader.report.classes import StudentResult, results_csv
-from grader.report.classpage import class_page, picture_urls, progress_page, student_page, style_source
+from grader.report.classpage import (
+    class_page,
+    picture_urls,
+    progress_page,
+    sign_in_form,
+    student_page,
+    style_source,
+)
 from grader.report.classview import class_view, copies
 from grader.report.records import STATUS_GRADED
 from grader.service.errors import JobNotDone, JobNotFound, MissingField, UploadTooLarge
@@ -29,17 +39,72 @@ from grader.service.headers import POLICY
 from grader.service.state import Client, Service, get_service
 
 _bearer = HTTPBearer(auto_error=False, description="The teachers' token (GRADER_TOKEN).")
+TEACHER_COOKIE = "grader_teacher"
+"""Where a browser keeps a teacher's sign-in: a keyed digest of the token, never the token."""
+
+
+def signed_in(token: str) -> str:
+    return hmac.new(token.encode(), b"grader: a teacher's pages", hashlib.sha256).hexdigest()
 
 
 def _teacher(
+    request: Request,
     service: Annotated[Service, Depends(get_service)],
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
-    """Lets only requests with the teachers' token through."""
+    """Lets only requests with the teachers' token through: the bearer token, or for reading the
+    pages (GET), a browser's sign-in cookie. A browser with neither is sent to sign in."""
+    token = service.settings.token
+    cookie = request.cookies.get(TEACHER_COOKIE, "")
+    if credentials is None and token and request.method == "GET":
+        if cookie and hmac.compare_digest(cookie, signed_in(token)):
+            return
+        if _wants_html(request):
+            target = quote(request.url.path, safe="/")
+            raise HTTPException(
+                303, "sign in with the teachers' token", {"Location": f"/sign-in?next={target}"}
+            )
     service.check_token(credentials)
 
 
 router = APIRouter(dependencies=[Depends(_teacher)])
+sign_in_router = APIRouter()
+
+
+@sign_in_router.get("/sign-in", include_in_schema=False)
+def sign_in_page(next: str = "/batch") -> HTMLResponse:  # noqa: A002 - the query's name
+    # The form a teacher's browser signs in with, to read the batch pages.
+    return _page(sign_in_form(_local(next), ""))
+
+
+@sign_in_router.post("/sign-in", include_in_schema=False)
+def sign_in(
+    request: Request,
+    service: Annotated[Service, Depends(get_service)],
+    token: Annotated[str, Form()] = "",
+    next: Annotated[str, Form()] = "/batch",  # noqa: A002 - the form's field
+) -> Response:
+    # The token checked, the browser keeps a digest of it (HttpOnly, SameSite=Strict, only for
+    # the batch pages) and goes where it was going.
+    expected = service.settings.token
+    if not expected or not hmac.compare_digest(token.encode(), expected.encode()):
+        return _page(sign_in_form(_local(next), "That is not this server's token."), 401)
+    response = Response(status_code=303, headers={"Location": _local(next)})
+    response.set_cookie(
+        TEACHER_COOKIE,
+        signed_in(expected),
+        httponly=True,
+        samesite="strict",
+        secure=request.url.scheme == "https",
+        path="/batch",
+    )
+    return response
+
+
+def _local(target: str) -> str:
+    """Only a batch page of this server: never another site's address."""
+    return target if target.startswith("/batch") and "//" not in target and "\\" not in target else "/batch"
+
 
 _BATCH_DESCRIPTION = (
     "Multipart form: `zip`, a zip of the class in the layout of `grader batch` (one folder "
@@ -121,10 +186,10 @@ def _wants_html(request: Request) -> bool:
     return "text/html" in request.headers.get("accept", "")
 
 
-def _page(html: str) -> HTMLResponse:
+def _page(html: str, status: int = 200) -> HTMLResponse:
     """A class's or a student's page, under the service's policy plus the pages' one inline style."""
     policy = POLICY.replace("style-src 'self'", f"style-src 'self' {style_source()}", 1)
-    return HTMLResponse(html, headers={"Content-Security-Policy": policy, "Vary": "Accept"})
+    return HTMLResponse(html, status, headers={"Content-Security-Policy": policy, "Vary": "Accept"})
 
 
 def _class_page(request: Request, service: Service, status: JobStatus) -> HTMLResponse:

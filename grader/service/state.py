@@ -104,6 +104,7 @@ class Service:
                     jobs=self.settings.worker_count,
                     max_tasks=self.settings.max_tasks,
                     kill_grace_s=self.settings.kill_grace_s,
+                    warm=True,  # in the background: the first requests go to whichever worker is up
                 )
             )
         if self.settings.db_url is None:
