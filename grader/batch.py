@@ -138,18 +138,51 @@ def _zip_students(
         files = classes.setdefault(student, {})
         if not wanted(relative):
             continue
-        if info.flag_bits & 0x1:
-            raise InvalidClass(f"{info.filename} is encrypted; zip the class without a password")
-        try:
-            with archive.open(info) as handle:
-                content = handle.read(limit(relative, settings.max_source_bytes) + 1)
-        except (zipfile.BadZipFile, OSError, NotImplementedError, RuntimeError) as exc:
-            raise InvalidClass(f"cannot read {info.filename} from the zip: {exc}") from None
+        content = _read_entry(archive, info, relative, settings)
         budget -= len(content)
         if budget < 0:
             raise InvalidClass(f"the zip unpacks to more than {limits.max_total_bytes} bytes")
         files[relative] = content
     return classes
+
+
+def _read_entry(archive: zipfile.ZipFile, info: zipfile.ZipInfo, relative: str, settings: Settings) -> bytes:
+    """One entry's bytes, read no further than discovery's limit for that file (and one more)."""
+    if info.flag_bits & 0x1:
+        raise InvalidClass(f"{info.filename} is encrypted; zip it without a password")
+    try:
+        with archive.open(info) as handle:
+            return handle.read(limit(relative, settings.max_source_bytes) + 1)
+    except (zipfile.BadZipFile, OSError, NotImplementedError, RuntimeError) as exc:
+        raise InvalidClass(f"cannot read {info.filename} from the zip: {exc}") from None
+
+
+def read_work_zip(data: bytes, settings: Settings, limits: ZipLimits | None = None, name: str = "") -> HandIn:
+    """One student's work as a zip (a Qt project, their exercise folders): the files discovery
+    reads, each bounded, nothing written to disk."""
+    limits = limits or ZipLimits()
+    if len(data) > limits.max_bytes:
+        raise InvalidClass(f"the zip is {len(data)} bytes; the limit is {limits.max_bytes} bytes")
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+    except (zipfile.BadZipFile, ValueError):
+        raise InvalidClass("the upload is not a zip file") from None
+    files: dict[str, bytes] = {}
+    budget = limits.max_total_bytes
+    with archive:
+        entries = archive.infolist()
+        if len(entries) > limits.max_entries:
+            raise InvalidClass(f"the zip holds {len(entries)} entries; the limit is {limits.max_entries}")
+        for info in entries:
+            parts = _zip_parts(info)
+            relative = "/".join(parts) if parts else ""
+            if not parts or not wanted(relative):
+                continue
+            files[relative] = _read_entry(archive, info, relative, settings)
+            budget -= len(files[relative])
+            if budget < 0:
+                raise InvalidClass(f"the zip unpacks to more than {limits.max_total_bytes} bytes")
+    return HandIn(files, name)
 
 
 def _is_class_folder(paths: list[tuple[str, ...]]) -> bool:

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import threading
 import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from conftest import REFERENCES, SHADERS, FakePool, class_zip, reference
+from conftest import REFERENCES, ROOT, SHADERS, FakePool, class_zip, reference
 from grader import Settings, decode_source
 from grader.grading.pool import GradeJob
 from grader.report.records import CompileResult, ExerciseResult, Report
@@ -501,3 +502,21 @@ def test_a_report_the_grader_failed_on_shows_no_score(fake, monkeypatch):
     assert body["status"] == "error" and body["score"] is None
     page = client.post("/", files=upload())
     assert page.status_code == 200 and "not graded" in page.text
+
+
+def test_real_upload_page_grades_a_qt_projects_zip(real):
+    """A student's Qt project as a zip: the shader the program loads is graded with the values
+    its C++ sets, the page saying where they came from; a broken zip is a 400."""
+    project = ROOT / "tests" / "data" / "qt" / "base"
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for path in sorted(project.rglob("*")):
+            if path.is_file():
+                archive.write(path, f"Lab3/{path.relative_to(project)}")
+    page = real.post("/", files=upload("Lab3.zip", buffer.getvalue()), data={"exercise": ["3", "6"]})
+    assert page.status_code == 200, page.text
+    assert 'id="file">Lab3/shaders/basicLlumShader.vert: ' in page.text
+    assert 'id="widget-source">Widget values from Lab3/MyGLWidget.cpp.' in page.text
+    assert 'id="ex3-score">' in page.text and 'id="ex6-score">' in page.text
+    broken = real.post("/", files=upload("Lab3.zip", b"PK not a zip"), data={"exercise": "3"})
+    assert broken.status_code == 400 and "not a zip" in broken.text

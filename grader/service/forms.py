@@ -63,8 +63,8 @@ async def read_upload(upload: StarletteUpload, limit: int) -> bytes:
     if len(data) > limit:
         name = upload.filename or "the file"
         raise UploadTooLarge(
-            f"{name} is larger than {limit // 1024} KB, the limit; a vertex shader is a few KB. "
-            "Upload the .vert file itself"
+            f"{name} is larger than {limit // 1024} KB, the limit; a vertex shader is a few KB "
+            "(and a project's zip, without its build folder, a few hundred)"
         )
     return data
 
@@ -83,11 +83,14 @@ def check_multipart(request: Request) -> None:
         )
 
 
-async def page_shader(form: FormData, max_bytes: int) -> tuple[bytes, str]:
-    """The upload page's shader and its name: the chosen file, or else the pasted text."""
+async def page_shader(form: FormData, max_bytes: int, max_zip_bytes: int) -> tuple[bytes, str]:
+    """The upload page's shader and its name: the chosen file (a shader, or a zip of a student's
+    Qt project or exercise folders), or else the pasted text."""
     upload = form.get("shader")
     pasted = form.get("source")
     if isinstance(upload, StarletteUpload) and upload.filename:
+        if upload.filename.lower().endswith(".zip"):
+            return await read_upload(upload, max_zip_bytes), upload.filename
         return await read_upload(upload, max_bytes), upload.filename
     if isinstance(pasted, str) and pasted.strip():
         data = pasted.encode("utf-8")

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from grader.batch import StudentWork, read_class_zip
+from grader.batch import StudentWork, read_class_zip, read_work_zip
 from grader.report.images import to_png
 from grader.report.records import SubmissionReport
 from grader.service.state import Client, Service
@@ -32,12 +32,19 @@ async def grade_upload(
     """The report of an uploaded shader, graded in the pool; raises UnknownExercise or
     InvalidSubmission before queueing anything, ServiceBusy when the queue is full,
     TooManyRequests past `client`'s share of it, and ClientGone when it left before a worker
-    took its shader."""
+    took its shader. A zip (the page's upload of a Qt project or of exercise folders) is one
+    student's work, graded by the discovery rule."""
+    handed_in = (
+        read_work_zip(data, service.grading, service.settings.zip_limits, name)
+        if name.lower().endswith(".zip")
+        else HandIn.shader(data, name)
+    )
     prepared = prepare(
-        HandIn.shader(data, name),
+        handed_in,
         service.grading,
         exercises=exercises,
-        widget=parse_widget(widget or None),
+        # No values given: a project's own (its C++, its widget.json) stand.
+        widget=parse_widget(widget) if widget else None,
         seed=seed,
         images=images,
     )

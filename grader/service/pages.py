@@ -33,17 +33,29 @@ async def page_grade(request: Request, service: Annotated[Service, Depends(get_s
     by FastAPI, for its caps on files, fields and part sizes."""
     check_multipart(request)
     async with request.form(max_files=2, max_fields=40, max_part_size=MAX_FORM_FIELD) as form:
-        data, name = await page_shader(form, service.grading.max_source_bytes)
+        data, name = await page_shader(
+            form, service.grading.max_source_bytes, service.settings.zip_limits.max_bytes
+        )
         chosen = page_exercises(form, service.exercises)
         widget = widget_from_form(form)
     report = await grade_upload(service, data, name, chosen, widget, None, True, Client.of(request))
-    pictures = await asyncio.to_thread(image_urls, report.images)
+    # Each graded shader's report with its own pictures (a project's zip may hold several).
+    parts = [
+        (
+            shader.name,
+            shader.report.to_dict(timing=False),
+            await asyncio.to_thread(image_urls, shader.report.images),
+        )
+        for shader in report.shaders
+    ]
     return HTMLResponse(
         service.render(
             "result.html",
-            report=report.to_dict(timing=False),
+            total={"score": report.score, "max_score": report.max_score, "status": report.status},
+            parts=parts,
+            problems=report.problems,
+            widget=report.widget,
             name=name,
-            images=pictures,
             exercises=service.listing,
         )
     )
