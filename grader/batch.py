@@ -301,7 +301,8 @@ class ClassPages:
         return quote(f"{self.folder.name}/{self._files[index]}")
 
     def student(self, index: int, row: StudentResult, report: SubmissionReport) -> None:
-        from grader.report.classpage import picture_urls, student_page
+        from grader.report.classpage import student_page
+        from grader.report.images import picture_urls
 
         pictures = {s.name: picture_urls(s.report.images, self._pictures) for s in report.shaders}
         groups = tuple(g.name for g in self._groups if index in g.students)

@@ -11,13 +11,11 @@ import base64
 import hashlib
 from collections.abc import Callable, Mapping
 
-import numpy as np
 from jinja2 import DictLoader, Environment, StrictUndefined
 
 from grader.report import pagetemplates
 from grader.report.classes import StudentResult
 from grader.report.classview import ATTENTION, ClassView
-from grader.report.images import to_png
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
     STATUS_ERROR,
@@ -136,24 +134,3 @@ def student_page(
     return _env.get_template("student.html").render(
         row=row, pictures=pictures, back=back, groups=groups, refresh=None
     )
-
-
-def picture_urls(images: Mapping[str, np.ndarray], known: dict[bytes, str] | None = None) -> dict[str, str]:
-    """A report's pictures as PNG data URLs, by name: a student's page carries its pictures.
-    `known` keeps the URLs made so far by the pixels' digest: in a class most pictures repeat
-    (the reference, and every correct student's render and difference), and encoding is the
-    slow part."""
-    urls = {}
-    for name, pixels in sorted(images.items()):
-        digest = hashlib.blake2b(pixels.tobytes(), digest_size=16).digest() + repr(pixels.shape).encode()
-        url = known.get(digest) if known is not None else None
-        if url is None:
-            url = "data:image/png;base64," + base64.b64encode(to_png(pixels)).decode("ascii")
-            if known is not None and len(known) < _KNOWN_PICTURES:
-                known[digest] = url
-        urls[name] = url
-    return urls
-
-
-_KNOWN_PICTURES = 1000
-"""At most this many URLs are kept (~15 MB): a class of many different mistakes goes on without."""

@@ -24,13 +24,13 @@ from grader.jobs.store import DONE, FAILED, JobStatus, JobStore
 from grader.report.classes import StudentResult, results_csv
 from grader.report.classpage import (
     class_page,
-    picture_urls,
     progress_page,
     sign_in_form,
     student_page,
     style_source,
 )
 from grader.report.classview import class_view, copies
+from grader.report.images import picture_urls
 from grader.report.records import STATUS_GRADED
 from grader.service.errors import JobNotDone, JobNotFound, MissingField, UploadTooLarge
 from grader.service.forms import check_multipart, seed_of

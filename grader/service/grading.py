@@ -5,13 +5,9 @@ images are made into PNG data URLs."""
 
 from __future__ import annotations
 
-import base64
 from typing import Any
 
-import numpy as np
-
 from grader.batch import StudentWork, read_class_zip, read_work_zip
-from grader.report.images import to_png
 from grader.report.records import SubmissionReport
 from grader.service.state import Client, Service
 from grader.submission.files import HandIn
@@ -63,11 +59,3 @@ def queue_batch(service: Service, students: list[StudentWork], seed: int | None)
     job_id = service.store.create(students, service.exercises, seed)
     service.runner.notify()
     return job_id
-
-
-def image_urls(images: dict[str, np.ndarray]) -> dict[str, str]:
-    """A report's images as PNG data URLs, by name."""
-    return {
-        name: "data:image/png;base64," + base64.b64encode(to_png(pixels)).decode("ascii")
-        for name, pixels in sorted(images.items())
-    }

@@ -12,9 +12,10 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
 from fastapi.responses import JSONResponse
 
+from grader.report.images import picture_urls
 from grader.service.errors import MissingField
 from grader.service.forms import check_multipart, exercise_numbers, read_upload, seed_of, widget_of
-from grader.service.grading import grade_upload, image_urls
+from grader.service.grading import grade_upload
 from grader.service.state import Client, Service, get_service
 
 router = APIRouter()
@@ -86,5 +87,5 @@ async def grade(
         Client.of(request),
     )
     body = report.to_dict()
-    body["images"] = await asyncio.to_thread(image_urls, report.images) if images else {}
+    body["images"] = await asyncio.to_thread(picture_urls, report.images) if images else {}
     return body

@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import HTMLResponse
 
+from grader.report.images import picture_urls
 from grader.service.forms import (
     MAX_FORM_FIELD,
     check_multipart,
@@ -15,7 +16,7 @@ from grader.service.forms import (
     page_shader,
     widget_from_form,
 )
-from grader.service.grading import grade_upload, image_urls
+from grader.service.grading import grade_upload
 from grader.service.state import Client, Service, get_service
 
 router = APIRouter()
@@ -44,7 +45,7 @@ async def page_grade(request: Request, service: Annotated[Service, Depends(get_s
         (
             shader.name,
             shader.report.to_dict(timing=False),
-            await asyncio.to_thread(image_urls, shader.report.images),
+            await asyncio.to_thread(picture_urls, shader.report.images),
         )
         for shader in report.shaders
     ]
