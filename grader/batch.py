@@ -101,12 +101,7 @@ def read_class_zip(data: bytes, settings: Settings, limits: ZipLimits | None = N
     Nothing is written to disk; each entry read is bounded, so a zip bomb cannot inflate past
     the limits."""
     limits = limits or ZipLimits()
-    if len(data) > limits.max_bytes:
-        raise InvalidClass(f"the zip is {len(data)} bytes; the limit is {limits.max_bytes} bytes")
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-    except (zipfile.BadZipFile, ValueError):
-        raise InvalidClass("the upload is not a zip file") from None
+    archive = _open_zip(data, limits)
     with archive:
         classes = _zip_students(archive, settings, limits)
     if not classes:
@@ -120,12 +115,28 @@ def read_class_zip(data: bytes, settings: Settings, limits: ZipLimits | None = N
     ]
 
 
-def _zip_students(
-    archive: zipfile.ZipFile, settings: Settings, limits: ZipLimits
-) -> dict[str, dict[str, bytes]]:
+def _open_zip(data: bytes, limits: ZipLimits) -> zipfile.ZipFile:
+    """The upload as a zip, read in memory; InvalidClass past the limits or for no zip."""
+    if len(data) > limits.max_bytes:
+        raise InvalidClass(f"the zip is {len(data)} bytes; the limit is {limits.max_bytes} bytes")
+    try:
+        return zipfile.ZipFile(io.BytesIO(data))
+    except (zipfile.BadZipFile, ValueError):
+        raise InvalidClass("the upload is not a zip file") from None
+
+
+def _entries(archive: zipfile.ZipFile, limits: ZipLimits) -> list[zipfile.ZipInfo]:
+    """The zip's entries; InvalidClass for more than the limit."""
     entries = archive.infolist()
     if len(entries) > limits.max_entries:
         raise InvalidClass(f"the zip holds {len(entries)} entries; the limit is {limits.max_entries}")
+    return entries
+
+
+def _zip_students(
+    archive: zipfile.ZipFile, settings: Settings, limits: ZipLimits
+) -> dict[str, dict[str, bytes]]:
+    entries = _entries(archive, limits)
     paths = [(info, parts) for info in entries if (parts := _zip_parts(info)) is not None]
     if _is_class_folder([parts for _, parts in paths]):
         paths = [(info, parts[1:]) for info, parts in paths]
@@ -161,19 +172,11 @@ def read_work_zip(data: bytes, settings: Settings, limits: ZipLimits | None = No
     """One student's work as a zip (a Qt project, their exercise folders): the files discovery
     reads, each bounded, nothing written to disk."""
     limits = limits or ZipLimits()
-    if len(data) > limits.max_bytes:
-        raise InvalidClass(f"the zip is {len(data)} bytes; the limit is {limits.max_bytes} bytes")
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-    except (zipfile.BadZipFile, ValueError):
-        raise InvalidClass("the upload is not a zip file") from None
+    archive = _open_zip(data, limits)
     files: dict[str, bytes] = {}
     budget = limits.max_total_bytes
     with archive:
-        entries = archive.infolist()
-        if len(entries) > limits.max_entries:
-            raise InvalidClass(f"the zip holds {len(entries)} entries; the limit is {limits.max_entries}")
-        for info in entries:
+        for info in _entries(archive, limits):
             parts = _zip_parts(info)
             relative = "/".join(parts) if parts else ""
             if not parts or not wanted(relative):
