@@ -1,7 +1,8 @@
 """The independent reference model: the lab's lighting formula in float64 numpy.
 
-It is fed the same scene data as the GL programs (its matrices worked out here from the scene's
-numbers, not taken from the code that feeds GL) and keeps the ambient, diffuse and specular
+It is fed the same scene data as the GL programs, read on its own: its matrices are worked out
+here and its vertex attributes read by `grader.oracle_inputs` from the model file and the scene's
+numbers, not taken from the code that feeds GL. It keeps the ambient, diffuse and specular
 terms apart, so that each check can look where its subject matters, and it measures how much each
 sample's colour moves under tiny perturbations of its inputs, so that each sample gets the slack
 it needs (or is left out when it sits on a branch of the formula).
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from grader import oracle_inputs
 from grader.engine.scene import HostState, Scene
 
 if TYPE_CHECKING:  # _compare imports this module
@@ -190,13 +192,14 @@ def camera(scene: Scene, state: HostState, obj: str) -> tuple[np.ndarray, np.nda
     code that feeds GL, so that the two check each other)."""
     view = view_matrix(scene.radius, state.angle_x, state.angle_y)
     proj = proj_matrix(scene.fov_degrees, scene.aspect, scene.radius, 3.0 * scene.radius)
-    return view, model_matrix(scene.figure.positions, state, obj), proj
+    positions = oracle_inputs.figure(scene.model_path).positions.astype(np.float32)  # as uploaded
+    return view, model_matrix(positions, state, obj), proj
 
 
 def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
     """The reference lighting of `obj` (figure, floor, wall or the room they make) in `state`,
     in float64."""
-    arrays = {k: v.astype(np.float64) for k, v in scene.attributes(state, obj, distinct=True).items()}
+    arrays = oracle_inputs.attributes(scene, state, obj)
     view, tg, proj = camera(scene, state, obj)
     model_view = view @ tg
     vertices = np.c_[arrays["vertex"], np.ones(len(arrays["vertex"]))]
@@ -209,7 +212,7 @@ def evaluate(scene: Scene, state: HostState, obj: str) -> Lighting:
     to_light = light_sco[:3] - vert_sco[:, :3]
     l = _normalize(to_light)  # noqa: E741
     v = _normalize(-vert_sco[:, :3])
-    shin = arrays["matshin"][:, 0]
+    shin = arrays["matshin"]
     materials = (arrays["matamb"], arrays["matdiff"], arrays["matspec"])
     lights = (np.array(state.light_color), np.array(state.ambient_light))
 

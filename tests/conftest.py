@@ -3,14 +3,15 @@ do, and the corpus of student-like shaders in scenes/corpus/."""
 
 from __future__ import annotations
 
+import hashlib
 import io
 import threading
 import tomllib
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ import numpy as np
 import pytest
 
 from grader import Grader, Report, Settings, Widget, decode_source, parse_widget
+from grader.engine.model import Material, read_obj
 from grader.engine.scene import OBJECTS, Scene
 from grader.grading.exercises import Exercise, load_exercises
 from grader.grading.job import GradeJob
@@ -77,6 +79,39 @@ def grade_file(
 ) -> Report:
     source = decode_source(path.read_bytes(), path.name)
     return grader.grade(source, exercises, parse_widget(widget) if widget else Widget())
+
+
+def scene_with_figure(
+    scene: Scene,
+    folder: Path,
+    positions: np.ndarray,
+    normals: np.ndarray,
+    materials: Sequence[Material],
+    face_material: Sequence[int],
+) -> Scene:
+    """`scene` with its figure written as OBJ and MTL files (one face per three corners, each of
+    its material) and read back, as the program and the oracle each read the course's model."""
+
+    def numbers(row: Sequence[float]) -> str:
+        return " ".join(repr(float(x)) for x in row)
+
+    obj = ["mtllib figure.mtl"]
+    obj += [f"v {numbers(p)}" for p in np.asarray(positions, dtype=np.float32)]
+    obj += [f"vn {numbers(n)}" for n in np.asarray(normals, dtype=np.float32)]
+    for face, material in enumerate(face_material):
+        corners = (3 * face + 1, 3 * face + 2, 3 * face + 3)
+        obj += [f"usemtl m{material}", "f " + " ".join(f"{c}//{c}" for c in corners)]
+    mtl = []
+    for number, m in enumerate(materials):
+        mtl += [f"newmtl m{number}", f"Ka {numbers(m.amb)}", f"Kd {numbers(m.diff)}"]
+        mtl += [f"Ks {numbers(m.spec)}", f"Ns {float(m.shin)!r}"]
+    text = "\n".join(obj) + "\n"
+    # A file per content: the oracle keeps what it read of a path.
+    place = folder / hashlib.sha1(text.encode() + "\n".join(mtl).encode()).hexdigest()[:16]
+    place.mkdir(parents=True, exist_ok=True)
+    (place / "figure.mtl").write_text("\n".join(mtl) + "\n")
+    (place / "figure.obj").write_text(text)
+    return replace(scene, figure=read_obj(place / "figure.obj"), model_path=place / "figure.obj")
 
 
 def grade_text(

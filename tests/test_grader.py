@@ -78,10 +78,14 @@ def test_light_space_is_detected_and_can_be_stated(grader):
 
 
 def test_uniform_names_from_the_widget(grader):
-    text = reference(5).replace("posFocus", "p0")  # a name that says nothing
-    assert grade_text(grader, text, [5]).score < 9
+    """A name that says nothing gets its role from the outputs; the widget's name wins."""
+    text = reference(5).replace("posFocus", "p0")
+    by_outputs = grade_text(grader, text, [5])
+    assert by_outputs.score == 10
+    assert by_outputs.uniforms["p0"].startswith("the light's position (no name says")
     widget = {"uniform_names": {"light_position": "p0"}}
-    assert grade_text(grader, text, [5], widget).score == 10
+    named = grade_text(grader, text, [5], widget)
+    assert named.score == 10 and named.uniforms["p0"].endswith("(named in the widget's uniform_names)")
 
 
 def test_normal_matrix_uniform_is_set_per_object(grader):

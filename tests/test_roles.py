@@ -158,3 +158,77 @@ def test_the_light_space_is_decided_once_by_exercise_5(grader) -> None:
     assert {e.light_position_space for e in report.exercises} == {"SCA (detected from exercise 5's outputs)"}
     stated = grade_text(grader, source, [5], {"light_position_space": "SCA"})
     assert stated.exercises[0].light_position_space == "SCA (stated in the widget values)"
+
+
+def test_roles_no_name_decides_are_chosen_by_the_outputs(grader) -> None:
+    """`uniform vec3 a, b, c;` for the light's position, colour and ambient: no name says which,
+    so the program's way of setting them is the one that explains exercise 5's outputs (full
+    marks), said with its reason in every report."""
+    source = rename(
+        grader.exercises[5].reference_source.replace("posFocus;  // in SCA", "posFocus;"),
+        [("posFocus", "a"), ("colorFocus", "b"), ("llumAmbient", "c")],
+    )
+    report = grade_text(grader, source, [5, 6], KEYS)
+    assert report.status == "graded" and report.score == report.max_score, to_text(report)
+    expected = {"a": "the light's position", "b": "the light's colour", "c": "the ambient light"}
+    for name, role in expected.items():
+        assert report.uniforms[name].startswith(role) and "no name says" in report.uniforms[name]
+    assert "unset_uniform" not in {f.kind for f in report.findings}
+    assert set(json.loads(report.to_json())["uniforms"]) >= set(expected)
+
+
+def test_a_uniform_is_given_a_role_only_where_it_explains_more(grader) -> None:
+    """An anonymous vec3 that is no light (a tint the shader multiplies by) is left unset when no
+    role makes the outputs agree better, and the report says it is not set."""
+    source = grader.exercises[2].reference_source.replace(
+        "out vec3 fcolor;", "uniform vec3 tint;\nout vec3 fcolor;"
+    )
+    source = source.replace("gl_Position =", "fcolor *= tint + vec3(1.0);\n    gl_Position =", 1)
+    report = grade_text(grader, source, [2])
+    assert "tint" not in report.uniforms
+    assert "unset_uniform" in {f.kind for f in report.findings}
+
+
+def test_the_upload_page_shows_each_uniforms_role_and_the_light_space(grader, tmp_path) -> None:
+    """The HTML page says what the text and JSON say: each role with why, and the light's space."""
+    from fastapi.testclient import TestClient
+
+    from conftest import FakePool
+    from grader.service import ServiceSettings, create_app
+
+    source = rename(
+        grader.exercises[5].reference_source.replace("posFocus;  // in SCA", "posFocus;"),
+        [("posFocus", "a"), ("colorFocus", "b"), ("llumAmbient", "c")],
+    )
+    report = grade_text(grader, source, [5])
+    pool = FakePool()
+    pool._answer = lambda job: report  # type: ignore[method-assign]
+    settings = ServiceSettings(data_dir=tmp_path, workers=1)
+    with TestClient(create_app(settings, pool=pool)) as client:
+        page = client.post("/", files={"shader": ("mine.vert", source.encode())}, data={"exercise": "5"})
+    assert page.status_code == 200
+    for name, why in report.uniforms.items():
+        assert f"<code>{name}</code> = {why}".replace("'", "&#39;") in page.text
+    assert "taken in SCA (detected from exercise 5&#39;s outputs)" in page.text
+
+
+def test_the_widget_names_struct_members_and_the_normal_matrix(grader) -> None:
+    """uniform_names takes a uniform's GLSL path (a struct's member) and the normal matrix's
+    role: a shader whose names say nothing gets full marks with the roles the widget gives."""
+    inline_nm = "mat3 NormalMatrix = inverse(transpose(mat3(view * TG)));"
+    source = (
+        grader.exercises[5]
+        .reference_source.replace("posFocus;  // in SCA", "posFocus;")
+        .replace(
+            "uniform vec3 colorFocus;\nuniform vec3 posFocus;",
+            "struct Spot { vec3 p; vec3 c; };\nuniform Spot spot;\nuniform mat3 q;",
+        )
+        .replace("vec4(posFocus", "vec4(spot.p")
+        .replace("colorFocus", "spot.c")
+        .replace(inline_nm, "mat3 NormalMatrix = q;")
+    )
+    names = {"light_position": "spot.p", "light_color": "spot.c", "normal_matrix": "q"}
+    report = grade_text(grader, source, [5], {"uniform_names": names, "light_position_space": "SCA"})
+    assert report.score == report.max_score, to_text(report)
+    for name in names.values():
+        assert report.uniforms[name].endswith("(named in the widget's uniform_names)")

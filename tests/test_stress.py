@@ -8,14 +8,16 @@ Hypothesis runs derandomized, so CI sees the same cases every time."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import SHADERS, reference
+from conftest import SHADERS, reference, scene_with_figure
 from grader.engine.host import find_light_uniforms, make_draw
-from grader.engine.model import Material, Model
+from grader.engine.model import Material
 from grader.engine.scene import HostState
 from grader.grading.compare import compare_colors
 from grader.oracle import evaluate
@@ -36,6 +38,12 @@ STRESS = settings(
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Where the random figures are written as OBJ files."""
+    return tmp_path_factory.mktemp("models")
 
 
 @st.composite
@@ -78,14 +86,11 @@ def cases(draw: st.DrawFn) -> dict:
     }
 
 
-def _scene_and_state(grader, case):
-    model = Model(
-        case["positions"].astype(np.float32),
-        case["normals"].astype(np.float32),
-        np.arange(N),
-        case["materials"],
+def _scene_and_state(grader, case, folder):
+    # A material per face, as an OBJ gives them (every third one of the case's).
+    scene = scene_with_figure(
+        grader.scene, folder, case["positions"], case["normals"], case["materials"], range(0, N, 3)
     )
-    scene = replace(grader.scene, figure=model)
     state = HostState(
         angle_y=case["angle_y"],
         angle_x=case["angle_x"],
@@ -119,8 +124,8 @@ def _capture(grader, scene, state, source):
 
 @STRESS
 @given(case=cases())
-def test_reference_is_finite_where_defined_and_agrees_with_the_oracle(grader, case):
-    scene, state = _scene_and_state(grader, case)
+def test_reference_is_finite_where_defined_and_agrees_with_the_oracle(grader, case, models):
+    scene, state = _scene_and_state(grader, case, models)
     colors, positions = _capture(grader, scene, state, reference(5))
     lighting = evaluate(scene, state, "figure")
     defined = np.isfinite(lighting.sensitivity)
@@ -136,8 +141,8 @@ def test_reference_is_finite_where_defined_and_agrees_with_the_oracle(grader, ca
 
 @STRESS
 @given(case=cases(), name=st.sampled_from(REWRITES))
-def test_correct_rewrites_keep_their_verdict(grader, case, name):
-    scene, state = _scene_and_state(grader, case)
+def test_correct_rewrites_keep_their_verdict(grader, case, name, models):
+    scene, state = _scene_and_state(grader, case, models)
     state = replace(state, light_position=(1.0, 1.0, 1.0))  # these shaders hard-code the light
     theirs = _capture(grader, scene, state, reference(2))[0]
     mine = _capture(grader, scene, state, (SHADERS / "correct" / f"{name}.vert").read_text())[0]
@@ -145,15 +150,14 @@ def test_correct_rewrites_keep_their_verdict(grader, case, name):
     assert compared.ok.all(), (name, compared.error[~compared.ok])
 
 
-def test_geometry_at_the_near_and_far_planes(grader):
+def test_geometry_at_the_near_and_far_planes(grader, tmp_path):
     """Vertices exactly at zNear and zFar in SCO clip to z/w = -1 and +1."""
     r = grader.scene.radius
     # Two units tall and centred, so the TG recipe is the identity; the camera sits at z = 2R.
-    positions = np.array([[0, 0, r], [0, 0, -r], [0, 1, 0], [0, -1, 0]], dtype=np.float32)
-    normals = np.tile(np.array([0.0, 0.0, 1.0], dtype=np.float32), (4, 1))
+    positions = np.array([[0, 0, r], [0, 0, -r], [0, 1, 0], [0, -1, 0], [0, 1, 0], [0, -1, 0]])
+    normals = np.tile([0.0, 0.0, 1.0], (6, 1))
     material = Material("m", (0.1, 0.1, 0.1), (0.5, 0.5, 0.5), (0.5, 0.5, 0.5), 50.0)
-    model = Model(positions, normals, np.zeros(4, int), (material,))
-    scene = replace(grader.scene, figure=model)
+    scene = scene_with_figure(grader.scene, tmp_path, positions, normals, [material], [0, 0])
     state = HostState(floor_wall_material=scene.default_floor_material)
     colors, clip = _capture(grader, scene, state, reference(5))
     assert np.isfinite(colors).all() and np.isfinite(clip).all()
@@ -162,15 +166,14 @@ def test_geometry_at_the_near_and_far_planes(grader):
     np.testing.assert_allclose(colors, lighting.color, atol=1e-4)
 
 
-def test_undefined_constructs_are_named(grader):
+def test_undefined_constructs_are_named(grader, tmp_path):
     """What GLSL leaves undefined is named from the formula's inputs at the student's NaNs."""
     from grader.oracle import undefined_causes
 
-    positions = np.array([[0, -1, 0], [0, 1, 0], [0.5, 0, 0], [0.2, 0.3, 0]], dtype=np.float32)
-    normals = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 1]], dtype=np.float32)
+    positions = np.array([[0, -1, 0], [0, 1, 0], [0.5, 0, 0], [0.2, 0.3, 0], [0.2, 0.3, 0], [0.5, 0, 0]])
+    normals = np.array([[0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, 1]])
     material = Material("m", (0.1, 0.1, 0.1), (0.5, 0.5, 0.5), (0.5, 0.5, 0.5), 0.0)
-    model = Model(positions, normals, np.zeros(4, int), (material,))
-    scene = replace(grader.scene, figure=model)
+    scene = scene_with_figure(grader.scene, tmp_path, positions, normals, [material], [0, 0])
     state = HostState(floor_wall_material=scene.default_floor_material)
     lighting = evaluate(scene, state, "figure")
     assert "zero-length normal" in undefined_causes(lighting, np.array([0]))[0]

@@ -51,7 +51,7 @@ def test_empty_widget():
         ),
         ({"key_moves": {"K": [1, 0, 0], "J": [0, 0, 0]}}, "unknown key 'J'"),
         ({"key_moves": {"K": [True, 0, 0]}}, "must be a number"),
-        ({"uniform_names": {"light_position": "pos focus"}}, "GLSL identifier"),
+        ({"uniform_names": {"light_position": "pos focus"}}, "uniform name as GLSL writes it"),
         ({"light_position_space": "world"}, '"SCA" or "SCO"'),
         ([1, 2], "must be an object"),
     ],
@@ -98,9 +98,14 @@ MATERIAL = {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 
         ({"key_moves": {"L": [0, 11, 0]}}, "key_moves.L[1] must be between -10 and 10, got 11"),
         (
             {"uniform_names": {"light_color": "x" * 65}},
-            "uniform_names.light_color must be a GLSL identifier, got ",
+            "uniform_names.light_color must be a uniform name as GLSL writes it (posFocus, focus.pos, "
+            "lights[0].pos), got ",
         ),
-        ({"uniform_names": {"light_color": 5}}, "uniform_names.light_color must be a GLSL identifier, got 5"),
+        (
+            {"uniform_names": {"light_color": 5}},
+            "uniform_names.light_color must be a uniform name as GLSL writes it (posFocus, focus.pos, "
+            "lights[0].pos), got 5",
+        ),
         ({"light_position_space": "world"}, 'light_position_space must be "SCA" or "SCO", got "world"'),
         ("SCA", 'the widget values must be an object, got "SCA"'),
     ],

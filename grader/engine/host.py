@@ -3,6 +3,7 @@ each active uniform and attribute, for one object in one host state."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -37,7 +38,11 @@ def find_light_uniforms(
 ) -> LightUniforms:
     """The role of each of the shader's uniforms, as the student's program sets them: the
     widget's names first, then the skeleton's and the names students use."""
-    roles = assign_roles(interface, scene.names, given)
+    return lights_from_roles(assign_roles(interface, scene.names, given))
+
+
+def lights_from_roles(roles: Mapping[str, tuple[str, str]]) -> LightUniforms:
+    """The uniforms the program sets, from each uniform's (role, why)."""
     by_role: dict[str, list[str]] = {}
     for name, (role, _) in roles.items():
         by_role.setdefault(role, []).append(name)

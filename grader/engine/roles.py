@@ -7,6 +7,7 @@ SCO already."""
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Mapping
 
@@ -36,6 +37,19 @@ MATRICES = {
 }
 SINGLE_LETTERS = {"p": "proj", "v": "view", "m": "model"}
 SCO_WORDS = {"sco", "eye", "camera", "obs"}
+ROLE_SIZES = {
+    "light_position": (3, 4),
+    "light_color": (3, 4),
+    "ambient_light": (3, 4),
+    "normal_matrix": (9, 16),
+    "proj": (16,),
+    "view": (16,),
+    "model": (16,),
+}
+"""The components of the uniforms the program can set in each role (a vec3 or vec4 light...)."""
+MAX_ROLE_CHOICES = 48
+"""Ways of setting the uniforms no name decides that the outputs may choose among; past it (four
+anonymous mat4s and three vec3s), those uniforms stay unset and the report says so."""
 
 
 def tokens(name: str) -> list[str]:
@@ -92,9 +106,8 @@ def assign_roles(
 
     light_roles = {"light_position": names.light_position, "light_color": names.light_color}
     light_roles["ambient_light"] = names.ambient_light
-    sizes = {"normal_matrix": (9, 16), "proj": (16,), "view": (16,), "model": (16,)}
     for role, name in given.items():
-        claim(name, role, "named in the widget's uniform_names", sizes.get(role, (3, 4)))
+        claim(name, role, "named in the widget's uniform_names", ROLE_SIZES.get(role, (3, 4)))
     # The program sets what the widget (or its C++) names, and nothing else in that role.
     taken |= set(given)
     for role, name in SKELETON.items():
@@ -107,8 +120,34 @@ def assign_roles(
     for name, components in usable.items():
         role = role_by_name(name, components)
         if role is not None:
-            claim(name, role, "what its name says", sizes.get(role, (3, 4)))
+            claim(name, role, "what its name says", ROLE_SIZES[role])
     return found
+
+
+def role_choices(
+    interface: Interface, found: Mapping[str, tuple[str, str]], given: Mapping[str, str] | None = None
+) -> list[dict[str, str]]:
+    """Each way the program could set the active uniforms no name gave a role, in the roles no
+    name (nor the widget) took: uniform -> role, each role once. The first way leaves them all
+    unset; it is the only one where nothing is left to decide or the ways are too many to try."""
+    taken = {role for role, _ in found.values()} | set(given or {})
+    free = [role for role in ROLE_SIZES if role not in taken]
+    open_names, options = [], []
+    for name, components in interface.uniforms.items():
+        if name in found or interface.uniform_arrays.get(name, 1) != 1:
+            continue
+        fits = [role for role in free if components in ROLE_SIZES[role]]
+        if fits:
+            open_names.append(name)
+            options.append([None, *fits])
+    choices: list[dict[str, str]] = [{}]
+    for combination in itertools.product(*options):
+        roles = [role for role in combination if role is not None]
+        if roles and len(set(roles)) == len(roles):
+            choices.append({n: r for n, r in zip(open_names, combination, strict=True) if r is not None})
+            if len(choices) > MAX_ROLE_CHOICES:
+                return [{}]
+    return choices
 
 
 def space_hint(source: str, name: str | None) -> tuple[str, str] | None:

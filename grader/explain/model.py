@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 
+from grader import oracle_inputs
 from grader.engine.scene import HostState, Scene
 from grader.oracle import camera
 
@@ -165,15 +166,15 @@ class Stack:
 
 
 def stack(scene: Scene, draws: list[tuple[HostState, str]]) -> Stack:
-    """The sample vertices of each (state, drawn object) in turn, as `Scene.attributes` gives
-    them to a capture (Patricio's distinct vertices, the room's all)."""
+    """The sample vertices of each (state, drawn object) in turn, as the reference model reads
+    them (`grader.oracle_inputs`: Patricio's distinct vertices, the room's all)."""
     parts = []
     for number, (state, drawn) in enumerate(draws):
-        arrays = scene.attributes(state, drawn, distinct=True)
+        arrays = oracle_inputs.attributes(scene, state, drawn)
         parts.append((np.full(len(arrays["vertex"]), number), arrays))
 
     def rows(name: str) -> np.ndarray:
-        return np.concatenate([arrays[name] for _, arrays in parts]).astype(np.float64)
+        return np.concatenate([arrays[name] for _, arrays in parts])
 
     return Stack(
         group=np.concatenate([g for g, _ in parts]),
@@ -182,7 +183,7 @@ def stack(scene: Scene, draws: list[tuple[HostState, str]]) -> Stack:
         matamb=rows("matamb"),
         matdiff=rows("matdiff"),
         matspec=rows("matspec"),
-        matshin=rows("matshin")[:, 0],
+        matshin=rows("matshin"),
         views=np.stack([camera(scene, s, d)[0] for s, d in draws]),
         tgs=np.stack([camera(scene, s, d)[1] for s, d in draws]),
         proj=camera(scene, *draws[0])[2],

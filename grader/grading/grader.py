@@ -14,9 +14,9 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
-from grader.engine.host import LightSpace, LightUniforms, find_light_uniforms
+from grader.engine.host import LightSpace, LightUniforms, lights_from_roles
 from grader.engine.protocol import CompiledProgram, Engine, ShaderBuildError
-from grader.engine.roles import ROLE_WORDS, space_hint
+from grader.engine.roles import ROLE_WORDS, assign_roles, role_choices, space_hint
 from grader.engine.scene import HostState, Scene
 from grader.errors import GradingTimeout
 from grader.grading.capture import Captures, StudentRun
@@ -33,6 +33,7 @@ from grader.grading.exercises import Exercise, load_exercises, select
 from grader.grading.job import grading_key
 from grader.grading.mistakes import Mistake, load_mistakes
 from grader.grading.reference import LRU, ReferenceSide
+from grader.grading.roles import roles_from_outputs
 from grader.grading.scoring import exercise_result, total
 from grader.oracle import Lighting
 from grader.report.records import (
@@ -193,15 +194,18 @@ class Grader:
     ) -> tuple[list[ExerciseResult], list[Finding], dict[str, Any], str]:
         """Every chosen exercise graded on a built program; a timeout ends the grading with the
         exercises done so far kept."""
+        order = [e.number for e in chosen]
         results: list[ExerciseResult] = []
         pictures: dict[str, Any] = {}
-        lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
-        findings = interface_findings(program.interface, self.scene.names, set_uniforms(program, lights))
-        captures.uniforms = {name: f"{ROLE_WORDS[role]} ({why})" for name, role, why in lights.roles}
-        captures.light_space = _stated_space(lights, widget, program.source)
+        findings: list[Finding] = []
+        # Exercise 5, where the program sets the light, decides the light's space first.
+        graded_first = sorted(chosen, key=lambda e: e.number != 5)
         try:
-            # Exercise 5, where the program sets the light, decides the light's space first.
-            for exercise in sorted(chosen, key=lambda e: e.number != 5):
+            lights = self._light_uniforms(program, graded_first[0], widget, seed, deadline)
+            findings = interface_findings(program.interface, self.scene.names, set_uniforms(program, lights))
+            captures.uniforms = {name: f"{ROLE_WORDS[role]} ({why})" for name, role, why in lights.roles}
+            captures.light_space = _stated_space(lights, widget, program.source)
+            for exercise in graded_first:
                 result, run = self._grade_exercise(
                     exercise, program, lights, widget, seed, captures, deadline
                 )
@@ -211,7 +215,6 @@ class Grader:
                 pictures.update({f"ex{exercise.number}_{k}": v for k, v in run.images.items()})
             if captures.copies_differ:
                 findings.append(Finding("vertex_id", VERTEX_ID_DEPENDENT))
-            order = [e.number for e in chosen]
             results.sort(key=lambda r: order.index(r.exercise))
         except GradingTimeout as stop:
             limit = self.settings.time_limit_s
@@ -224,6 +227,37 @@ class Grader:
             findings.append(Finding("timeout", message))
             return results, findings, pictures, STATUS_TIMEOUT
         return results, findings, pictures, STATUS_GRADED
+
+    def _light_uniforms(
+        self, program: CompiledProgram, first: Exercise, widget: Widget, seed: int, deadline: float
+    ) -> LightUniforms:
+        """What the program sets in each uniform: by the widget and the names, and where those
+        leave uniforms and roles open, by which way of setting them explains `first`'s outputs."""
+        given = widget.uniform_names
+        roles = assign_roles(program.interface, self.scene.names, given)
+        choices = role_choices(program.interface, roles, given)
+        if len(choices) > 1:
+            roles = roles_from_outputs(
+                self.reference,
+                program,
+                first,
+                roles,
+                choices,
+                lambda lights: self._states(first, lights, widget, seed),
+                lambda lights: _spaces(lights, widget, program.source),
+                deadline,
+            )
+        return lights_from_roles(roles)
+
+    def _states(
+        self, exercise: Exercise, lights: LightUniforms, widget: Widget, seed: int
+    ) -> list[HostState]:
+        states = self.states(exercise, widget, seed)
+        if lights.ambient is None:
+            # A shader may keep llumAmbient a constant (the handout makes the uniform optional):
+            # the program then has no ambient to set, and the reference uses the skeleton's.
+            states = [replace(s, ambient_light=self.scene.ambient_light) for s in states]
+        return states
 
     def _grade_exercise(
         self,
@@ -238,15 +272,10 @@ class Grader:
         """One exercise, with the light taken in the space decided for the submission (or, not yet
         decided, in each the program may pass it in, the better result deciding it), and the
         mistake named where points were lost."""
-        states = self.states(exercise, widget, seed)
-        if lights.ambient is None:
-            # A shader may keep llumAmbient a constant (the handout makes the uniform optional):
-            # the program then has no ambient to set, and the reference uses the skeleton's.
-            states = [replace(s, ambient_light=self.scene.ambient_light) for s in states]
+        states = self._states(exercise, lights, widget, seed)
         best: tuple[ExerciseResult, StudentRun] | None = None
         decided = captures.light_space
-        spaces: list[LightSpace] = ["SCA"] if lights.position is None else ["SCA", "SCO"]
-        for space in [decided[0]] if decided else spaces:
+        for space in [decided[0]] if decided else _spaces(lights, widget, program.source):
             run = StudentRun(program, lights, space, captures)
             checks, left_out = run_checks(self.reference, exercise, states, run, widget, deadline)
             result = exercise_result(exercise, checks, left_out)
@@ -275,3 +304,12 @@ def _stated_space(lights: LightUniforms, widget: Widget, source: str) -> tuple[L
     if widget.light_position_space is not None:
         return widget.light_position_space, "stated in the widget values"  # type: ignore[return-value]
     return space_hint(source, lights.position)  # type: ignore[return-value]
+
+
+def _spaces(lights: LightUniforms, widget: Widget, source: str) -> list[LightSpace]:
+    """The spaces the program may pass the light's position in: the one the submission states,
+    else both where there is a light uniform to pass."""
+    stated = _stated_space(lights, widget, source)
+    if stated is not None:
+        return [stated[0]]
+    return ["SCA"] if lights.position is None else ["SCA", "SCO"]

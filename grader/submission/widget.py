@@ -1,9 +1,11 @@
 """The values a student set on the C++ side (MyGLWidget), given as JSON; every key optional.
+uniform_names gives the uniform the program sets in each role (light_position, light_color,
+ambient_light, normal_matrix, proj, view, model), as GLSL names it (a struct's member, an array's).
 
 {"floor_wall_material": {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100},
  "key_moves": {"K": [-0.1, 0, 0], "L": [0.1, 0, 0]},
- "uniform_names": {"light_position": "posFocus", "light_color": "colorFocus",
-                   "ambient_light": "llumAmbient"},
+ "uniform_names": {"light_position": "focus.pos", "light_color": "focus.col",
+                   "ambient_light": "llumAmbient", "normal_matrix": "matNormal"},
  "light_position_space": "SCA"}
 """
 
@@ -70,7 +72,9 @@ def _three(value: Any) -> Any:  # before the numbers are checked, as [1, 2]'s fa
 
 Colour = Annotated[tuple[_number(0, 1), _number(0, 1), _number(0, 1)], BeforeValidator(_three)]
 Move = Annotated[tuple[_number(-10, 10), _number(-10, 10), _number(-10, 10)], BeforeValidator(_three)]
-Identifier = Annotated[str, StringConstraints(strict=True, pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")]
+_NAME = r"[A-Za-z_][A-Za-z0-9_]{0,63}(\[[0-9]{1,3}\])?"
+UniformPath = Annotated[str, StringConstraints(strict=True, pattern=rf"^{_NAME}(\.{_NAME}){{0,3}}$")]
+"""A uniform as GLSL names it: posFocus, a struct's member focus.pos, an array's lights[0].pos."""
 
 
 class _Values(BaseModel):  # a key left out is None; an explicit null is checked (and refused)
@@ -90,9 +94,13 @@ class KeyMoves(_Values):
 
 
 class UniformNames(_Values):
-    light_position: Identifier = None
-    light_color: Identifier = None
-    ambient_light: Identifier = None
+    light_position: UniformPath = None
+    light_color: UniformPath = None
+    ambient_light: UniformPath = None
+    normal_matrix: UniformPath = None
+    proj: UniformPath = None
+    view: UniformPath = None
+    model: UniformPath = None
 
 
 class WidgetValues(_Values):
@@ -108,7 +116,10 @@ WIDGET_KEYS = tuple(WidgetValues.model_fields)
 
 _MUST_BE = {
     **dict.fromkeys(("float_type", "finite_number"), "must be a number"),
-    **dict.fromkeys(("string_type", "string_pattern_mismatch"), "must be a GLSL identifier"),
+    **dict.fromkeys(
+        ("string_type", "string_pattern_mismatch"),
+        "must be a uniform name as GLSL writes it (posFocus, focus.pos, lights[0].pos)",
+    ),
     "model_type": "must be an object",
 }
 _RANK = {"extra_forbidden": 0, "missing": 1}
