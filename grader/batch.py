@@ -16,7 +16,7 @@ import time
 import zipfile
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
 from typing import Any
 from urllib.parse import quote
@@ -28,7 +28,7 @@ from grader.report.classes import StudentResult, student_result
 from grader.report.records import SubmissionReport
 from grader.settings import Settings
 from grader.submission.discover import EXERCISE_FOLDER, Plan, ShaderFile, plan
-from grader.submission.files import HandIn, limit, wanted
+from grader.submission.files import SHADER_SUFFIX, HandIn, limit, wanted
 from grader.submit import ClassGrading, Prepared, exercise_table, prepare_plan
 
 
@@ -76,10 +76,55 @@ class StudentWork:
 
 
 def plan_student(
-    student: str, files: Mapping[str, bytes], exercises: Sequence[int], max_source_bytes: int
+    student: str,
+    files: Mapping[str, bytes],
+    exercises: Sequence[int],
+    max_source_bytes: int,
+    problems: Sequence[str] = (),
 ) -> StudentWork:
-    """One student's files (path inside their folder -> content, bounded in size), planned."""
-    return StudentWork(student, plan(HandIn(files, student), exercises, (), max_source_bytes))
+    """One student's files (path inside their folder -> content, bounded in size), planned; with
+    `problems` found before (a zip they handed in that cannot be read) said in their row."""
+    planned = plan(HandIn(files, student), exercises, (), max_source_bytes)
+    return StudentWork(student, replace(planned, problems=(*problems, *planned.problems)))
+
+
+MOODLE_FLAT = re.compile(r"^(?P<student>.+?_\d+)_(?:assignsubmission|onlinetext)_[a-z]+_(?P<file>.+)$")
+"""Moodle's "download all submissions" without folders: Ana Garcia_123456_assignsubmission_file_ex1.vert."""
+STRAY = (
+    "{name} sits at the top of the class, outside any student's folder, so it was not graded: "
+    "give each student a folder of their own ({example})"
+)
+
+
+def _top_level(name: str) -> tuple[str, str] | None:
+    """A file at the top of a class as (student, its path in their folder) where Moodle's flat
+    download names it so; None for any other."""
+    found = MOODLE_FLAT.match(name)
+    return (found["student"], found["file"]) if found else None
+
+
+def _stray(name: str) -> StudentWork | None:
+    """The row of a shader (or zip) at the top of a class that is nobody's: never dropped unsaid."""
+    if not name.lower().endswith((SHADER_SUFFIX, ".zip")):
+        return None  # a README, the teacher's own notes
+    example = f"{PurePosixPath(name).stem}/{name}"
+    return StudentWork(name, Plan((), problems=(STRAY.format(name=name, example=example),)))
+
+
+def _with_zips(
+    files: dict[str, bytes], zips: Mapping[str, bytes], settings: Settings, limits: ZipLimits
+) -> list[str]:
+    """Adds to a student's files those of each zip they handed in (a platform keeps uploads as
+    they came), under the zip's name; returns what could not be read, in words."""
+    problems = []
+    for relative, data in zips.items():
+        try:
+            inner = read_work_zip(data, settings, limits, relative).files
+        except InvalidClass as exc:
+            problems.append(f"{relative}: {exc}")
+            continue
+        files.update({f"{relative[: -len('.zip')]}/{path}": content for path, content in inner.items()})
+    return problems
 
 
 def discover_class(folder: Path, settings: Settings) -> list[StudentWork]:
@@ -87,13 +132,44 @@ def discover_class(folder: Path, settings: Settings) -> list[StudentWork]:
     if not folder.is_dir():
         raise InvalidClass(f"{folder} is not a folder")
     exercises = sorted(exercise_table(settings))
+    limits = ZipLimits()
+    found: dict[str, dict[str, bytes]] = {}
+    zips: dict[str, dict[str, bytes]] = {}
+    strays = []
+    for entry in sorted(p for p in folder.iterdir() if not p.name.startswith(".") and not p.is_symlink()):
+        if entry.is_dir():
+            found.setdefault(entry.name, {}).update(HandIn.from_path(entry, settings.max_source_bytes).files)
+            zips.setdefault(entry.name, {}).update(_zips_in(entry, limits))
+        elif (place := _top_level(entry.name)) is not None:
+            student, relative = place
+            target = zips if relative.lower().endswith(".zip") else found
+            target.setdefault(student, {})[relative] = _read_zip(entry, limits)
+            found.setdefault(student, {})
+        elif (row := _stray(entry.name)) is not None:
+            strays.append(row)
     students = []
-    for student in sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        handed_in = HandIn.from_path(student, settings.max_source_bytes)
-        students.append(plan_student(student.name, handed_in.files, exercises, settings.max_source_bytes))
+    for student, files in sorted(found.items()):
+        problems = _with_zips(files, zips.get(student, {}), settings, limits)
+        students.append(plan_student(student, files, exercises, settings.max_source_bytes, problems))
     if not students:
         raise InvalidClass(f"{folder} has no student folders (one folder per student, with .vert files)")
-    return students
+    return students + strays
+
+
+def _zips_in(folder: Path, limits: ZipLimits) -> dict[str, bytes]:
+    """The zips in a student's folder (outside hidden folders), by their path in it."""
+    found = {}
+    for path in sorted(folder.rglob("*.zip")):
+        relative = path.relative_to(folder)
+        if path.is_file() and not path.is_symlink() and not any(p.startswith(".") for p in relative.parts):
+            found[relative.as_posix()] = _read_zip(path, limits)
+    return found
+
+
+def _read_zip(path: Path, limits: ZipLimits) -> bytes:
+    """A file of the class folder, no more than a zip may be (the rest is refused as too big)."""
+    with path.open("rb") as handle:
+        return handle.read(limits.max_bytes + 1)
 
 
 def read_class_zip(data: bytes, settings: Settings, limits: ZipLimits | None = None) -> list[StudentWork]:
@@ -103,16 +179,17 @@ def read_class_zip(data: bytes, settings: Settings, limits: ZipLimits | None = N
     limits = limits or ZipLimits()
     archive = _open_zip(data, limits)
     with archive:
-        classes = _zip_students(archive, settings, limits)
+        classes, zips, strays = _zip_students(archive, settings, limits)
     if not classes:
         raise InvalidClass("the zip has no student folders (one folder per student, with .vert files)")
-    if len(classes) > limits.max_students:
+    if len(classes) + len(strays) > limits.max_students:
         raise InvalidClass(f"the zip holds {len(classes)} students; the limit is {limits.max_students}")
     exercises = sorted(exercise_table(settings))
-    return [
-        plan_student(student, files, exercises, settings.max_source_bytes)
-        for student, files in sorted(classes.items())
-    ]
+    students = []
+    for student, files in sorted(classes.items()):
+        problems = _with_zips(files, zips.get(student, {}), settings, limits)
+        students.append(plan_student(student, files, exercises, settings.max_source_bytes, problems))
+    return students + strays
 
 
 def _open_zip(data: bytes, limits: ZipLimits) -> zipfile.ZipFile:
@@ -135,35 +212,48 @@ def _entries(archive: zipfile.ZipFile, limits: ZipLimits) -> list[zipfile.ZipInf
 
 def _zip_students(
     archive: zipfile.ZipFile, settings: Settings, limits: ZipLimits
-) -> dict[str, dict[str, bytes]]:
+) -> tuple[dict[str, dict[str, bytes]], dict[str, dict[str, bytes]], list[StudentWork]]:
+    """Each student's files, the zips they handed in, and the rows of files that are nobody's."""
     entries = _entries(archive, limits)
     paths = [(info, parts) for info in entries if (parts := _zip_parts(info)) is not None]
     if _is_class_folder([parts for _, parts in paths]):
         paths = [(info, parts[1:]) for info, parts in paths]
     budget = limits.max_total_bytes
     classes: dict[str, dict[str, bytes]] = {}
+    zips: dict[str, dict[str, bytes]] = {}
+    strays = []
     for info, parts in paths:
-        if len(parts) < 2:
-            continue  # loose files at the top: not the class layout
-        student, relative = parts[0], "/".join(parts[1:])
-        files = classes.setdefault(student, {})
-        if not wanted(relative):
+        if len(parts) < 2 and (place := _top_level(parts[0])) is None:
+            if (row := _stray(parts[0])) is not None:
+                strays.append(row)
             continue
-        content = _read_entry(archive, info, relative, settings)
+        student, relative = place if len(parts) < 2 else (parts[0], "/".join(parts[1:]))
+        files = classes.setdefault(student, {})
+        is_zip = relative.lower().endswith(".zip")
+        if not (is_zip or wanted(relative)):
+            continue
+        content = _read_entry(archive, info, relative, settings, limits.max_bytes if is_zip else None)
         budget -= len(content)
         if budget < 0:
             raise InvalidClass(f"the zip unpacks to more than {limits.max_total_bytes} bytes")
-        files[relative] = content
-    return classes
+        (zips.setdefault(student, {}) if is_zip else files)[relative] = content
+    return classes, zips, strays
 
 
-def _read_entry(archive: zipfile.ZipFile, info: zipfile.ZipInfo, relative: str, settings: Settings) -> bytes:
-    """One entry's bytes, read no further than discovery's limit for that file (and one more)."""
+def _read_entry(
+    archive: zipfile.ZipFile,
+    info: zipfile.ZipInfo,
+    relative: str,
+    settings: Settings,
+    size: int | None = None,
+) -> bytes:
+    """One entry's bytes, read no further than `size` or discovery's limit for that file (and one
+    more)."""
     if info.flag_bits & 0x1:
         raise InvalidClass(f"{info.filename} is encrypted; zip it without a password")
     try:
         with archive.open(info) as handle:
-            return handle.read(limit(relative, settings.max_source_bytes) + 1)
+            return handle.read((size or limit(relative, settings.max_source_bytes)) + 1)
     except (zipfile.BadZipFile, OSError, NotImplementedError, RuntimeError) as exc:
         raise InvalidClass(f"cannot read {info.filename} from the zip: {exc}") from None
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import click
 
-from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError
+from grader.errors import GraderError, InvalidSetting, InvalidSubmission, SceneError, UsageError
 from grader.grading.exercises import select
 from grader.grading.oneshot import ForkRunner
 from grader.report.catalog import catalog
@@ -35,33 +35,71 @@ class _Usage(click.UsageError):
         click.echo(f"grader: {self.format_message()}", err=True)
 
 
+OPTION_OF = {
+    **{"seed": "--seed", "time_limit_s": "--time-limit", "model_path": "--model"},
+    **{"host": "--host", "port": "--port", "workers": "--workers"},
+}
+"""The option that sets each setting, for a message about its value."""
+
+
 def _settings(seed: int | None, model: Path | None, time_limit: float | None) -> Settings:
-    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error."""
+    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error
+    naming the option or the variable."""
     try:
         return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
-    except UsageError as exc:
-        raise _Usage(str(exc)) from None
+    except InvalidSetting as exc:
+        raise InvalidSetting(OPTION_OF.get(exc.name, exc.name), exc.problem) from None
 
 
 GRADER_FAILED = 3
 """Exit status when the grader itself failed: no grade was given."""
+GRADER_FAULT = "The grader itself failed on this submission (not the student's doing); it was not graded."
 
 
 class _Commands(click.Group):
     """The commands, where a fault of the grader's own is an error with its traceback and exit
     status 3, never a traceback with Python's status 1 (the status of a low score)."""
 
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta["grader.args"] = list(args)  # what the command was given, for an error's output
+        try:
+            return super().parse_args(ctx, args)
+        except click.UsageError as exc:
+            raise _Usage(exc.format_message()) from None
+
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except _Usage:
+            raise
+        except click.UsageError as exc:  # click's own words on an option, in one line
+            command = ctx.invoked_subcommand
+            words = f"{command}: {exc.format_message()}" if command else exc.format_message()
+            _prairielearn_cannot_grade(ctx.meta.get("grader.args", []), words)
+            raise _Usage(words) from None
         except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit, KeyboardInterrupt):
             raise
-        except SceneError as exc:  # a teacher's scene, exercise, model or mistakes file: an input
+        except (UsageError, SceneError) as exc:  # a bad option, or a teacher's file: an input
             raise _Usage(str(exc)) from None
         except Exception:
             logging.getLogger("grader").exception("the grader failed")
             click.echo("grader: the grader failed (the traceback is above); nothing was graded", err=True)
             sys.exit(GRADER_FAILED)
+
+
+def _prairielearn_cannot_grade(args: list[str], why: str) -> None:
+    """Where a `grade --format prairielearn` could not start, its results still say why (PL
+    shows a grading failure where results are missing), at --out or on standard output."""
+    if args[:1] != ["grade"]:
+        return
+    options: dict[str, str] = {}
+    for i, arg in enumerate(args):
+        name, equals, value = arg.partition("=")
+        if name in ("--format", "--out"):
+            options[name] = value if equals else (args[i + 1] if i + 1 < len(args) else "")
+    if options.get("--format") == "prairielearn":
+        out = Path(options["--out"]) if options.get("--out") else None
+        _emit(json.dumps(prairielearn_not_gradable(why)), out)
 
 
 @click.group(cls=_Commands)
@@ -161,10 +199,10 @@ def grade(
     folder's widget.json. Exit status: 0 when grading ran, 1 when the score is below
     --min-score, 2 for a usage error, 3 when the grader itself failed."""
     try:
-        settings = Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+        settings = _settings(seed, model, time_limit)
         handed_in = _handed_in(shader, settings)
         values = load_widget_file(widget) if widget is not None else None
-        _check_model(settings)
+        check_teacher_files(settings)
         pictures = images is not None or fmt == "prairielearn"
         # No worker pool: one child forked from here grades what was asked, nothing more.
         result = grade_submission(
@@ -176,6 +214,10 @@ def grade(
             if isinstance(exc, InvalidSubmission):
                 sys.exit(0)  # the student's doing, and said where the student reads it
         raise _Usage(str(exc)) from None
+    except Exception:
+        if fmt == "prairielearn":
+            _emit(json.dumps(prairielearn_not_gradable(GRADER_FAULT)), out)
+        raise
     _emit(render(result, fmt), out)
     if junit is not None:
         junit.write_text(to_junit(result), encoding="utf-8")
@@ -191,16 +233,18 @@ def _handed_in(shader: Path, settings: Settings) -> HandIn:
     return HandIn.from_path(shader, settings.max_source_bytes)
 
 
-def _check_model(settings: Settings) -> None:
-    """A teacher's model is read once here, so that a broken one is a usage error, not every
-    worker's failure."""
-    if settings.model_path is not None:
-        from grader.engine.scene import Scene
+def check_teacher_files(settings: Settings) -> None:
+    """The course's files (the scene, the model, the known mistakes; the exercises are read
+    before) are read once here, so that a broken one is a usage error of one line at start, not
+    every worker's failure."""
+    from grader.engine.scene import Scene
+    from grader.grading.mistakes import load_mistakes
 
-        try:
-            Scene.load(settings.scenes_dir, settings.model_path)
-        except SceneError as exc:
-            raise UsageError(str(exc)) from None
+    try:
+        Scene.load(settings.scenes_dir, settings.model_path)
+        load_mistakes(settings.scenes_dir, settings.reference_dir)
+    except SceneError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _exit_status(result: SubmissionReport, min_score: str | None) -> None:
@@ -281,6 +325,7 @@ def batch(
     from grader.submit import exercise_table
 
     settings = _settings(seed, model, time_limit)
+    check_teacher_files(settings)
     try:
         students = discover_class(folder, settings)
         pages = None if report_out is None else ClassPages(report_out, folder, students, settings)
@@ -316,8 +361,9 @@ def serve(host: str, port: int, workers: int | None) -> None:
 
     try:
         settings = ServiceSettings.from_env(host=host, port=port, workers=workers)
-    except UsageError as exc:
-        raise _Usage(str(exc)) from None
+    except InvalidSetting as exc:
+        raise InvalidSetting(OPTION_OF.get(exc.name, exc.name), exc.problem) from None
+    check_teacher_files(settings.grading)  # a broken one stops the service here, not its workers
     run_service(settings)
 
 

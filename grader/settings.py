@@ -24,6 +24,8 @@ top-level folders (an editable install, or PYTHONPATH=checkout as the Gradescope
 DEFAULT_SCENES = DATA_ROOT / "scenes"
 DEFAULT_REFERENCE_SHADERS = DATA_ROOT / "reference_shaders"
 DEFAULT_SEED = 20261215
+MAX_SEED = 2**63 - 1
+"""The largest seed: what a job store's integer column holds, on every path alike."""
 IMAGE_COMPARES = ("tolerant", "exact", "mean")
 
 
@@ -195,9 +197,10 @@ class Settings(EnvSettings):
         "model_path",
         "worker_memory_mb",
         "image_size",
+        "scenes_dir",
     )
 
-    seed: int = DEFAULT_SEED
+    seed: Annotated[int, between(0, MAX_SEED)] = DEFAULT_SEED
     """Seeds the variants the student cannot predict; the same seed gives the same report."""
     time_limit_s: Annotated[Positive, Field(validation_alias="GRADER_TIME_LIMIT")] = 20.0
     """Wall-clock limit of one grading; past it the result is a timeout."""
@@ -224,8 +227,9 @@ class Settings(EnvSettings):
     image_compare: Annotated[str, _one_of(*IMAGE_COMPARES)] = "tolerant"
     """How images are compared: "tolerant" (3x3 position-tolerant), "exact" (per pixel, with a
     threshold) or "mean" (mean absolute difference, as some course graders do)."""
-    scenes_dir: Path = DEFAULT_SCENES
-    """The scenes and exercises (scene.toml, exercises/)."""
+    scenes_dir: Annotated[Path, Field(validation_alias="GRADER_SCENES")] = DEFAULT_SCENES
+    """The scene, the exercises and the known mistakes (scene.toml, exercises/, mistakes.toml): a
+    course's own copy, with its weights and variants, in place of the built-in one."""
     reference_dir: Path = DEFAULT_REFERENCE_SHADERS
     """The reference shaders submissions are compared with."""
     model_path: Annotated[Path | None, Field(validation_alias="GRADER_MODEL")] = None
@@ -234,6 +238,6 @@ class Settings(EnvSettings):
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
         """Settings from GRADER_SEED, GRADER_TIME_LIMIT, GRADER_MODEL, GRADER_WORKER_MEMORY_MB (0:
-        no limit) and GRADER_IMAGE_SIZE in `environ` (by default os.environ); explicit overrides
-        (not None) win. A bad value is an InvalidSetting naming the variable."""
+        no limit), GRADER_IMAGE_SIZE and GRADER_SCENES in `environ` (by default os.environ);
+        explicit overrides (not None) win. A bad value is an InvalidSetting naming the variable."""
         return cls._from(environ, only_set(overrides))

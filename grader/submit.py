@@ -1,14 +1,16 @@
 """The one path of a submission: what a student handed in -> the plan of what is graded for
 which exercise -> gradings in a runner (worker processes, or this process) -> SubmissionReport.
 
-Every way in calls it and only parses its own input and renders its own output:
+Every way in goes through it and only parses its own input and renders its own output: the CLI,
+Gradescope and PrairieLearn call `grade_submission`; the service, which waits for its workers
+without holding a thread, calls its two halves (`prepare`, then `Prepared.finish` on the reports);
+a class (`grader batch`, the service's batch jobs) is many plans through `prepare_plan` and
+`ClassGrading`, whose copies are graded once.
 
     handed_in = HandIn.from_path(Path("student-repo"), settings.max_source_bytes)
     with WorkerPool(settings, jobs=1, warm=False) as pool:
         report = grade_submission(handed_in, pool)
     print(submission_text(report))
-
-A class is many submissions whose copies are graded once (`ClassGrading`).
 """
 
 from __future__ import annotations

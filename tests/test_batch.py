@@ -284,7 +284,8 @@ def test_a_grader_failure_is_no_score_in_the_row_or_the_json():
     row = student_result("ana", result, EXERCISES)
     assert row.scores[1] == 10.0 and row.scores[2] is None and row.status == "error"
     table = list(csv.DictReader(io.StringIO(results_csv([row], EXERCISES))))
-    assert (table[0]["ex1"], table[0]["ex2"]) == ("10", "")
+    assert (table[0]["ex1"], table[0]["ex2"], table[0]["total"]) == ("10", "", "")
+    assert row.total is None and json.loads(results_json([row]))[0]["total"] is None
     data = result.to_dict()
     assert data["score"] is None and data["shaders"][1]["score"] is None
     assert data["shaders"][1]["exercises"][0]["score"] is None and data["shaders"][0]["score"] == 10.0
@@ -297,3 +298,42 @@ def test_a_zip_of_one_students_exercise_folders_is_one_student():
     assert [(f.name, f.exercises) for f in student.files] == [("Ex1/a.vert", (1,)), ("Ex2_3/b.vert", (2, 3))]
     (skeleton,) = read_class_zip(make_zip({"bob/shaders/basicLlumShader.vert": SHADER}), Settings())
     assert skeleton.student == "bob"
+
+
+def _class_shapes() -> dict[str, bytes]:
+    """A class as platforms hand it over: a student's folder, Moodle's flat download of another
+    (student_id_assignsubmission_file_name), a third's uploaded zip inside their folder, and a
+    shader that is nobody's."""
+    return {
+        "bob/ex1.vert": SHADER,
+        "Ana Garcia_123456_assignsubmission_file_ex1.vert": SHADER,
+        "Ana Garcia_123456_assignsubmission_file_widget.json": b"{}",
+        "carol/Lab3.zip": make_zip({"Lab3/shaders/basicLlumShader.vert": SHADER}),
+        "loose_ex2.vert": SHADER,
+        "README.txt": b"the teacher's notes",
+    }
+
+
+def _rows(students) -> dict[str, tuple[list[tuple[str, tuple[int, ...]]], tuple[str, ...]]]:
+    return {s.student: ([(f.name, f.exercises) for f in s.files], s.problems) for s in students}
+
+
+def test_no_student_vanishes_from_a_class_zip_or_folder(tmp_path):
+    shapes = _class_shapes()
+    for name, data in shapes.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_bytes(data)
+    for students in (read_class_zip(make_zip(shapes), Settings()), discover_class(tmp_path, Settings())):
+        rows = _rows(students)
+        assert set(rows) == {"Ana Garcia_123456", "bob", "carol", "loose_ex2.vert"}
+        assert rows["Ana Garcia_123456"][0] == [("ex1.vert", (1,))]
+        assert rows["carol"][0] == [("Lab3/Lab3/shaders/basicLlumShader.vert", (1, 2, 3, 4, 5, 6))]
+        assert rows["loose_ex2.vert"][0] == []
+        assert "outside any student's folder" in rows["loose_ex2.vert"][1][0]
+
+
+def test_a_students_zip_that_cannot_be_read_is_said_in_their_row():
+    students = read_class_zip(make_zip({"bob/ex1.vert": SHADER, "dan/work.zip": b"PK not a zip"}), Settings())
+    rows = _rows(students)
+    assert rows["dan"][1][0] == "work.zip: the upload is not a zip file"
+    assert rows["bob"][0] == [("ex1.vert", (1,))]

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT, SHADERS
+from conftest import ROOT, SHADERS, free_loopback_port
 
 GRADER = [sys.executable, "-m", "grader.cli"]
 
@@ -148,3 +148,80 @@ def test_a_broken_model_is_a_usage_error_not_a_zero(tmp_path):
 def test_min_score_must_be_a_number_in_range(value):
     result = run("grade", str(ROOT / "examples" / "broken" / "ex2.vert"), "--min-score", value)
     assert result.returncode == 2 and "--min-score" in result.stderr
+
+
+def _broken_scenes(tmp_path, name: str, extra: str):
+    import shutil
+
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "scenes", scenes)
+    with (scenes / name).open("a", encoding="utf-8") as file:
+        file.write(extra)
+    return scenes
+
+
+@pytest.mark.parametrize(
+    ("name", "extra", "words"),
+    [
+        ("mistakes.toml", "\n[[mistake]]\nid = 3\n", "mistakes.toml: mistake"),
+        ("scene.toml", "\nradius = 'x'\n", "scene.toml: interface.radius"),
+    ],
+)
+def test_a_broken_course_file_stops_grade_batch_and_serve_at_start(tmp_path, name, extra, words):
+    """A course's own scenes (GRADER_SCENES) with a broken known-mistakes or scene file: one
+    line and exit 2 before anything is graded, and the service does not start."""
+    import os
+
+    env = {**os.environ, "GRADER_SCENES": str(_broken_scenes(tmp_path, name, extra))}
+    shader = str(ROOT / "examples" / "broken" / "ex2.vert")
+    for args in (
+        ["grade", shader],
+        ["batch", str(ROOT / "examples"), "--out", str(tmp_path / "r.csv")],
+        ["serve", "--port", str(free_loopback_port())],
+    ):
+        result = subprocess.run([*GRADER, *args], capture_output=True, text=True, timeout=60, env=env)
+        assert result.returncode == 2, (args, result.stderr)
+        assert result.stderr.startswith("grader: ") and words in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--seed", "x"], "grader: grade: Invalid value for '--seed': 'x' is not a valid integer."),
+        (["--seed", str(2**63)], "grader: --seed must be between 0 and 9223372036854775807"),
+        (["--time-limit", "-1"], "grader: --time-limit must be positive, got -1"),
+        (["--format", "nope"], "grader: grade: Invalid value for '--format'"),
+        (["--bogus"], "grader: grade: No such option '--bogus'"),
+        (["--seed", "-5"], "grader: --seed must be between 0"),
+    ],
+)
+def test_a_bad_option_is_one_line_naming_it(args, words):
+    result = run("grade", str(ROOT / "examples" / "broken" / "ex2.vert"), *args)
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.startswith(words) and len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_prairielearn_gets_results_when_an_option_is_bad_or_the_grader_fails(tmp_path, monkeypatch):
+    out = tmp_path / "results.json"
+    shader = str(ROOT / "examples" / "broken" / "ex2.vert")
+    result = run("grade", shader, "-e", "x", "--format=prairielearn", "--out", str(out))
+    assert result.returncode == 2
+    written = json.loads(out.read_text())
+    assert written["gradable"] is False and "--exercise" in written["message"]
+
+    from click.testing import CliRunner
+
+    import grader.submit
+    from grader.cli import main
+
+    def bug(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(grader.submit, "prepare", bug)
+    monkeypatch.setattr(grader.cli, "grade_submission", grader.submit.grade_submission)
+    failed = CliRunner().invoke(main, ["grade", shader, "--format", "prairielearn"])
+    assert failed.exit_code == 3
+    answer = json.loads(failed.output.splitlines()[0])
+    assert answer["gradable"] is False and "grader itself failed" in answer["message"]

@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -228,3 +229,62 @@ def test_prairielearn_gets_results_for_a_bad_setting_too(tmp_path):
     assert result.returncode == 2 and "GRADER_TIME_LIMIT" in result.stderr
     data = json.loads(out.read_text())
     assert data["gradable"] is False and "GRADER_TIME_LIMIT" in data["message"]
+
+
+def _class_of_every_shape(root: Path) -> Path:
+    """A class with one student per shape, students named by their shape's position."""
+    for number, shape in enumerate(SHAPES):
+        lay_out(root / f"s{number}", shape.files)
+    return root
+
+
+def _check_rows(rows: dict[str, dict]) -> None:
+    for number, shape in enumerate(SHAPES):
+        row = rows[f"s{number}"]
+        assert {f["file"]: tuple(f["exercises"]) for f in row["files"]} == shape.graded, shape.name
+        assert shape.said in row["message"], shape.name
+        assert row["status"] == ("graded" if shape.graded else "invalid"), shape.name
+
+
+@pytest.mark.slow
+def test_the_grader_batch_command_with_every_shape(tmp_path):
+    out, data = tmp_path / "results.csv", tmp_path / "results.json"
+    folder = _class_of_every_shape(tmp_path / "class")
+    result = cli("batch", str(folder), "--out", str(out), "--json", str(data), "--jobs", "1")
+    assert result.returncode == 0, result.stderr
+    _check_rows({r["student"]: r for r in json.loads(data.read_text())})
+    assert len(out.read_text().splitlines()) == 1 + len(SHAPES)
+
+
+def test_post_batch_and_the_upload_page_with_every_shape(tmp_path):
+    """The service's two ways in for zips: a class (POST /batch, each student's row) and one
+    student's work (POST /, the page naming each shader graded or saying why none was)."""
+    from fastapi.testclient import TestClient
+
+    from conftest import FakePool, class_zip
+    from grader import Settings
+    from grader.service import ServiceSettings, create_app
+
+    settings = ServiceSettings(data_dir=tmp_path / "data", token="t0ken", workers=1)
+    students = {f"s{n}": shape.files for n, shape in enumerate(SHAPES)}
+    with TestClient(create_app(settings, pool=FakePool(Settings()))) as client:
+        auth = {"Authorization": "Bearer t0ken"}
+        answer = client.post("/batch", files={"zip": ("class.zip", class_zip(students))}, headers=auth)
+        assert answer.status_code == 202, answer.text
+        for _ in range(600):
+            body = client.get(f"/batch/{answer.json()['id']}", headers=auth).json()
+            if body["state"] == "done":
+                break
+            time.sleep(0.05)
+        _check_rows({r["student"]: r for r in body["results"]})
+        for shape in SHAPES:
+            buffer = io.BytesIO()
+            with zipfile.ZipFile(buffer, "w") as archive:
+                for name, data in shape.files.items():
+                    archive.writestr(name, data)
+            page = client.post("/", files={"shader": ("work.zip", buffer.getvalue())}, data={"exercise": "1"})
+            if shape.graded:
+                assert page.status_code == 200, (shape.name, page.text)
+                assert all(name in page.text for name in shape.graded), shape.name
+            else:
+                assert page.status_code == 400 and shape.said in page.text, shape.name

@@ -327,6 +327,14 @@ def test_batch_is_off_without_a_configured_token(tmp_path):
         ({"files": {"zip": ("c.zip", b"not a zip at all")}}, 400, "not a zip file"),
         ({"files": {"zip": ("c.zip", class_zip({"../evil": {"ex1.vert": SHADER}}))}}, 400, "unsafe path"),
         ({"files": {"zip": ("c.zip", class_zip({}))}}, 400, "no student folders"),
+        (
+            {
+                "files": {"zip": ("c.zip", class_zip({"ana": {"ex1.vert": SHADER}}))},
+                "data": {"seed": str(2**63)},
+            },
+            400,
+            "the seed must be a whole number from 0 to 9223372036854775807",
+        ),
         ({"files": {"other": ("c.zip", b"PK")}}, 422, "form field 'zip'"),
         ({"content": b"PK\x03\x04", "headers": {"Content-Type": "application/zip"}}, 415, "zip=@class.zip"),
     ],

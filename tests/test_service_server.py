@@ -468,3 +468,25 @@ def test_a_request_head_sent_half_and_stalled_is_closed_at_the_deadline(strict):
         assert read_until_closed(idle) == b""
         assert 1.5 < time.monotonic() - started < 6
     assert httpx.get(f"{strict.url}/health", timeout=5).status_code == 200
+
+
+def test_connections_past_the_limit_are_answered_503_and_the_service_goes_on(tmp_path):
+    """uvicorn's limit_concurrency (GRADER_MAX_CONNECTIONS): with two connections held open by
+    clients that never finish their request, a third is answered 503 at once; once they close,
+    the service answers again."""
+    running = start_server(tmp_path, workers=1, GRADER_MAX_CONNECTIONS="2")
+    try:
+        host, port = running.url.removeprefix("http://").split(":")
+        held = [socket.create_connection((host, int(port)), timeout=5) for _ in range(2)]
+        for connection in held:
+            connection.sendall(b"GET /health HTTP/1.1\r\nHost: x\r\n")  # the head never ends
+        time.sleep(0.3)
+        assert httpx.get(f"{running.url}/health", timeout=5).status_code == 503
+        for connection in held:
+            connection.close()
+        deadline = time.monotonic() + 10
+        while httpx.get(f"{running.url}/health", timeout=5).status_code != 200:
+            assert time.monotonic() < deadline, "the service did not answer again"
+            time.sleep(0.1)
+    finally:
+        running.stop()

@@ -114,7 +114,8 @@ def test_the_installed_wheel_runs_on_its_own_data(venv, tmp_path):
 
     assert int(cases) == len(load_cases()) > 0
 
-    result = _run([python, "-m", "grader.cli", "selftest", "-q", "-e", "2"], cwd=tmp_path)
+    # The installed `grader` command, on every exercise, as the Gradescope bundle and the image run it.
+    result = _run([str(venv / "bin" / "grader"), "selftest", "-q"], cwd=tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr
     summary = re.search(r"selftest OK: (\d+) passed, 0 failed, .* (\d+) skipped", result.stdout)
     assert summary, result.stdout + result.stderr

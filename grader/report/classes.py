@@ -30,7 +30,8 @@ class StudentResult:
     student: str
     scores: dict[int, float | None]
     """Score per exercise; None where the student handed in nothing gradable for it."""
-    total: float
+    total: float | None
+    """None where the grader failed on any of the student's files: no total goes to a gradebook."""
     max_score: float
     status: str
     message: str
@@ -73,7 +74,7 @@ def student_result(student: str, result: SubmissionReport, exercises: Sequence[i
             {"file": shader.name, "exercises": list(shader.exercises), "report": report.to_dict(timing=False)}
         )
     status = max(statuses, key=_STATUS_ORDER.index) if statuses else STATUS_INVALID
-    total = round(sum(s for s in scores.values() if s is not None), 2)
+    total = None if STATUS_ERROR in statuses else round(sum(s for s in scores.values() if s is not None), 2)
     return StudentResult(student, scores, total, max_score, status, "; ".join(notes), files)
 
 
@@ -100,7 +101,13 @@ def results_csv(results: Sequence[StudentResult], exercises: Sequence[int]) -> s
     for row in results:
         scores = ["" if row.scores.get(n) is None else format_points(row.scores[n] or 0.0) for n in exercises]
         writer.writerow(
-            [_text(row.student), *scores, format_points(row.total), row.status, _text(row.message)]
+            [
+                _text(row.student),
+                *scores,
+                "" if row.total is None else format_points(row.total),
+                row.status,
+                _text(row.message),
+            ]
         )
     return out.getvalue()
 

@@ -42,7 +42,7 @@ from grader.grading.variants import variant_states
 from grader.oracle import branch_slack
 from grader.report.formats import JUnitCase, JUnitSuite, junit_xml
 from grader.report.images import to_png
-from grader.report.records import STATUS_GRADED, Report
+from grader.report.records import STATUS_GRADED, Report, format_points
 from grader.settings import DEFAULT_SCENES
 from grader.submission.source import decode_source
 from grader.submission.widget import Widget, load_widget_text
@@ -176,7 +176,7 @@ def _grade(grader: Grader, text: str, name: str, exercises: list[int], widget: W
 def _full_marks(report: Report) -> tuple[bool, str]:
     failed = [f"ex{e.exercise} {c.name}" for e in report.exercises for c in e.checks if not c.passed]
     findings = [f.message for f in report.findings if f.kind != "info"]
-    score = f"{report.score:g} / {report.max_score:g}"
+    score = f"{format_points(report.score)} / {format_points(report.max_score)}"
     if report.status != STATUS_GRADED:
         return False, f"{score}, status {report.status}: {report.compile.explanation or report.compile.log}"
     if failed or report.score < report.max_score:
@@ -322,11 +322,14 @@ def judge_mistake(
             message += f" (listed in {KNOWN_GAPS} as a known gap: remove it)"
         return EQUIVALENT, message, details
     if lost < MISTAKE_MIN_LOSS * exercise.max_score - 1e-9:
-        message = f"loses only {lost:g} of {exercise.max_score:g} points, less than a tenth; {said}"
+        message = (
+            f"loses only {format_points(lost)} of {format_points(exercise.max_score)} points, "
+            f"less than a tenth; {said}"
+        )
         if gap is not None:
             return KNOWN_GAP, f"{message}. Known gap: {gap}", details
         return FAIL, message, details
-    message = f"loses {lost:g} of {exercise.max_score:g}; {said}"
+    message = f"loses {format_points(lost)} of {format_points(exercise.max_score)}; {said}"
     if gap is not None:
         message += f" (listed in {KNOWN_GAPS} as a known gap: remove it)"
     return PASS, message, details

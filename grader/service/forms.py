@@ -14,12 +14,11 @@ from starlette.datastructures import UploadFile as StarletteUpload
 
 from grader.errors import InvalidWidget, UnknownExercise
 from grader.service.errors import MissingField, RequestError, UnsupportedMediaType, UploadTooLarge
+from grader.settings import MAX_SEED
 from grader.submission.widget import load_widget_text, parse_widget
 
 # Text fields of a form (a pasted shader, widget JSON).
 MAX_FORM_FIELD = 1024 * 1024
-MAX_SEED = 2**63
-"""Seeds are stored with batch jobs as 64-bit integers."""
 
 
 def exercise_numbers(values: list[str] | None, known: list[int]) -> tuple[int, ...]:
@@ -43,10 +42,8 @@ def seed_of(value: str | None) -> int | None:
     text = value.strip()
     digits = text.lstrip("0") or "0"
     # Checked by length before int(): Python refuses to convert text of over 4,300 digits.
-    if not (text.isascii() and text.isdigit()) or len(digits) > len(str(MAX_SEED)) or int(digits) >= MAX_SEED:
-        raise RequestError(
-            f"the seed must be a whole number from 0 to {MAX_SEED - 1}, got {reprlib.repr(value)}"
-        )
+    if not (text.isascii() and text.isdigit()) or len(digits) > len(str(MAX_SEED)) or int(digits) > MAX_SEED:
+        raise RequestError(f"the seed must be a whole number from 0 to {MAX_SEED}, got {reprlib.repr(value)}")
     return int(digits)
 
 
