@@ -326,6 +326,9 @@ def batch(
 
     settings = _settings(seed, model, time_limit)
     check_teacher_files(settings)
+    for written in (out, json_out):  # known before a class is graded, not after
+        if written is not None and not written.parent.is_dir():
+            raise UsageError(f"cannot write {written}: {written.parent} is not a folder")
     try:
         students = discover_class(folder, settings)
         pages = None if report_out is None else ClassPages(report_out, folder, students, settings)

@@ -225,3 +225,9 @@ def test_prairielearn_gets_results_when_an_option_is_bad_or_the_grader_fails(tmp
     assert failed.exit_code == 3
     answer = json.loads(failed.output.splitlines()[0])
     assert answer["gradable"] is False and "grader itself failed" in answer["message"]
+
+
+def test_batch_into_a_missing_folder_is_refused_before_grading(tmp_path):
+    result = run("batch", str(ROOT / "examples"), "--out", str(tmp_path / "nowhere" / "r.csv"))
+    assert result.returncode == 2 and "is not a folder" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
