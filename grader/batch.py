@@ -388,6 +388,9 @@ class ClassPages:
         width = max(3, len(str(len(students))))
         self._files = [f"{i + 1:0{width}d}-{_file_safe(s.student)}.html" for i, s in enumerate(students)]
         self._pictures: dict[bytes, str] = {}
+        for old in self.folder.glob("*.html"):  # an earlier run's pages of students gone since
+            if re.fullmatch(r"\d{3,}-[A-Za-z0-9_-]+\.html", old.name) and old.name not in self._files:
+                old.unlink()
 
     def link(self, index: int) -> str:
         """Row `index`'s page, relative to the class's page."""

@@ -354,3 +354,15 @@ def test_the_class_page_of_a_running_job_says_how_far_it_is_and_reloads(service)
     assert '<meta http-equiv="refresh" content="5">' in page.text and "0</strong> of 1 students" in page.text
     assert client.get(f"/batch/{job_id}/students/1", headers=BROWSER).status_code == 409
     pool.gate.set()
+
+
+def test_an_earlier_runs_pages_of_students_gone_are_removed(tmp_path):
+    """A class graded again without a student: their old page goes; other files stay."""
+    (tmp_path / "class").mkdir()
+    folder = tmp_path / "out-students"
+    folder.mkdir()
+    for name in ("001-ana.html", "002-zoe.html", "notes.html"):
+        (folder / name).write_text("old")
+    work = [plan_student("ana", {"a.vert": b"x"}, [1], 100)]
+    ClassPages(tmp_path / "out.html", tmp_path / "class", work, Settings())
+    assert sorted(p.name for p in folder.iterdir()) == ["001-ana.html", "notes.html"]
