@@ -1,7 +1,9 @@
 """Build hook: the wheel carries the project's data, scenes/ and reference_shaders/ (top-level
 folders of the checkout, where the project's design names them), as grader/_data/, so that an
 installed grader stands alone; grader/settings.py reads them from there, or from the checkout
-when there is no such copy (an editable install, or PYTHONPATH=checkout). Everything else is in
+when there is no such copy (an editable install, or PYTHONPATH=checkout). It also compiles the
+feedback's catalogues (grader/locale/<lang>/LC_MESSAGES/grader.po) into the .mo files gettext
+reads; a checkout compiles them in memory instead (grader/i18n.py). Everything else is in
 pyproject.toml."""
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from setuptools.command.build_py import build_py
 HERE = Path(__file__).resolve().parent
 DATA = ("scenes", "reference_shaders")
 TARGET = Path("grader") / "_data"
+LOCALE = Path("grader") / "locale"
 _IGNORED = shutil.ignore_patterns("__pycache__", "*.pyc", ".*")
 
 
@@ -27,13 +30,32 @@ class BuildPyWithData(build_py):
         shutil.rmtree(target, ignore_errors=True)  # no stale files from an earlier build
         for name in DATA:
             shutil.copytree(HERE / name, target / name, ignore=_IGNORED)
+        for po in sorted((HERE / LOCALE).glob("*/LC_MESSAGES/*.po")):
+            mo = Path(self.build_lib) / po.relative_to(HERE).with_suffix(".mo")
+            mo.parent.mkdir(parents=True, exist_ok=True)
+            mo.write_bytes(_compiled(po))
 
     def get_outputs(self, include_bytecode: bool = True) -> list[str]:
         outputs = list(super().get_outputs(include_bytecode))
         if not getattr(self, "editable_mode", False):
-            target = Path(self.build_lib) / TARGET
-            outputs += [str(p) for p in sorted(target.rglob("*")) if p.is_file()]
+            build = Path(self.build_lib)
+            outputs += [str(p) for p in sorted((build / TARGET).rglob("*")) if p.is_file()]
+            outputs += [str(p) for p in sorted((build / LOCALE).glob("*/LC_MESSAGES/*.mo"))]
         return outputs
+
+
+def _compiled(po: Path) -> bytes:
+    """A catalogue as gettext's .mo (Babel's compiler, as `pybabel compile`; fuzzy entries left out)."""
+    import io
+
+    from babel.messages.mofile import write_mo
+    from babel.messages.pofile import read_po
+
+    with po.open("rb") as source:
+        catalog = read_po(source)
+    out = io.BytesIO()
+    write_mo(out, catalog)
+    return out.getvalue()
 
 
 setup(cmdclass={"build_py": BuildPyWithData})

@@ -24,7 +24,9 @@ from urllib.parse import quote
 from grader.errors import InvalidClass, UsageError
 from grader.grading.exercises import Exercise
 from grader.grading.pool import Runner
+from grader.i18n import Message, translator
 from grader.report.classes import StudentResult, student_result
+from grader.report.localize import localized
 from grader.report.records import SubmissionReport
 from grader.settings import Settings
 from grader.submission.discover import EXERCISE_FOLDER, Plan, ShaderFile, plan
@@ -278,9 +280,16 @@ class ClassPages:
     (The pages' modules are imported here, not at the top: Jinja costs ~30 ms at every start.)"""
 
     def __init__(
-        self, path: Path, class_folder: Path, students: Sequence[StudentWork], settings: Settings
+        self,
+        path: Path,
+        class_folder: Path,
+        students: Sequence[StudentWork],
+        settings: Settings,
+        *,
+        lang: str = "en",
     ) -> None:
-        """Raises UsageError where the pages cannot go (before anything is graded)."""
+        """Raises UsageError where the pages cannot go (before anything is graded). The pages
+        are in `lang`."""
         from grader.report.classview import copies
 
         self.path = path
@@ -292,7 +301,8 @@ class ClassPages:
         self.folder.mkdir(exist_ok=True)
         self.students = list(students)
         self.titles = {n: e.title for n, e in exercise_table(settings).items()}
-        self.heading = f"Class report: {class_folder.resolve().name}"
+        self.heading = Message("Class report: {name}", name=class_folder.resolve().name)
+        self.lang = lang
         self.seed = settings.seed
         self._groups = copies([s.student for s in students], {s.student: s.sources for s in students})
         width = max(3, len(str(len(students))))
@@ -309,7 +319,7 @@ class ClassPages:
 
         pictures = {s.name: picture_urls(s.report.images, self._pictures) for s in report.shaders}
         groups = tuple(g.name for g in self._groups if index in g.students)
-        page = student_page(row, pictures, back=quote(f"../{self.path.name}"), groups=groups)
+        page = student_page(row, pictures, back=quote(f"../{self.path.name}"), groups=groups, lang=self.lang)
         (self.folder / self._files[index]).write_text(page, encoding="utf-8")
 
     def finish(self, results: Sequence[StudentResult]) -> None:
@@ -317,9 +327,16 @@ class ClassPages:
         from grader.report.classpage import class_page
         from grader.report.classview import class_view
 
-        view = class_view(results, self.titles, {s.student: s.sources for s in self.students})
-        facts = (f"Graded {time.strftime('%Y-%m-%d %H:%M')} with seed {self.seed}.",)
-        self.path.write_text(class_page(view, self.link, heading=self.heading, facts=facts), encoding="utf-8")
+        tr = translator(self.lang)
+        titles = {n: tr.text(title) for n, title in self.titles.items()}
+        view = class_view(localized(list(results), tr), titles, {s.student: s.sources for s in self.students})
+        facts = (
+            Message(
+                "Graded {time} with seed {seed}.", time=time.strftime("%Y-%m-%d %H:%M"), seed=str(self.seed)
+            ),
+        )
+        page = class_page(view, self.link, heading=self.heading, facts=facts, lang=self.lang)
+        self.path.write_text(page, encoding="utf-8")
 
 
 def _file_safe(name: str) -> str:

@@ -15,9 +15,10 @@ from typing import Any
 
 import click
 
-from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError
+from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError, said
 from grader.grading.exercises import select
 from grader.grading.oneshot import ForkRunner
+from grader.i18n import LANGUAGES, translator
 from grader.report.catalog import catalog
 from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, prairielearn_not_gradable, render, to_junit
 from grader.report.images import save_images
@@ -77,6 +78,20 @@ _model = click.option(
     help="An OBJ to grade with instead of the project's figure (e.g. the course's Patricio.obj).",
 )
 _time_limit = click.option("--time-limit", type=float, help="Wall-clock limit of one grading, in seconds.")
+
+
+def _check_lang(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is not None and value not in LANGUAGES:
+        raise _Usage(f"--lang must be {', '.join(LANGUAGES[:-1])} or {LANGUAGES[-1]}, got {value!r}")
+    return value
+
+
+_lang = click.option(
+    "--lang",
+    callback=_check_lang,
+    metavar="|".join(LANGUAGES),
+    help="Language of the feedback (default: GRADER_LANG, or en); the JSON's ids stay the same.",
+)
 
 
 class _MinScore(click.ParamType):
@@ -142,6 +157,7 @@ def _passing(min_score: str, max_score: float) -> float:
 @_seed
 @_model
 @_time_limit
+@_lang
 def grade(
     shader: Path,
     exercises: tuple[int, ...],
@@ -154,6 +170,7 @@ def grade(
     seed: int | None,
     model: Path | None,
     time_limit: float | None,
+    lang: str | None,
 ) -> None:
     """Grade SHADER on the given exercises. SHADER is a .vert file (exN.vert: exercise N unless
     -e says otherwise), `-` for standard input, or a folder (a student's repository): there
@@ -171,14 +188,16 @@ def grade(
             handed_in, ForkRunner(settings), exercises=exercises, widget=values, images=pictures
         )
     except UsageError as exc:
+        message = translator(lang or "en").text(said(exc))
         if fmt == "prairielearn":  # PrairieLearn shows a grading failure where results are missing
-            _emit(json.dumps(prairielearn_not_gradable(str(exc))), out)
+            _emit(json.dumps(prairielearn_not_gradable(message)), out)
             if isinstance(exc, InvalidSubmission):
                 sys.exit(0)  # the student's doing, and said where the student reads it
-        raise _Usage(str(exc)) from None
-    _emit(render(result, fmt), out)
+        raise _Usage(message) from None
+    lang = lang or settings.lang
+    _emit(render(result, fmt, lang), out)
     if junit is not None:
-        junit.write_text(to_junit(result), encoding="utf-8")
+        junit.write_text(to_junit(result, lang=lang), encoding="utf-8")
     if images is not None:
         save_images(result.images, images)
     _exit_status(result, min_score)
@@ -261,6 +280,7 @@ def exercises(exercises: tuple[int, ...]) -> None:
 @_seed
 @_model
 @_time_limit
+@_lang
 def batch(
     folder: Path,
     out: Path,
@@ -270,6 +290,7 @@ def batch(
     seed: int | None,
     model: Path | None,
     time_limit: float | None,
+    lang: str | None,
 ) -> None:
     """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
     for all six, and widget.json)."""
@@ -281,9 +302,10 @@ def batch(
     from grader.submit import exercise_table
 
     settings = _settings(seed, model, time_limit)
+    lang = lang or settings.lang
     try:
         students = discover_class(folder, settings)
-        pages = None if report_out is None else ClassPages(report_out, folder, students, settings)
+        pages = None if report_out is None else ClassPages(report_out, folder, students, settings, lang=lang)
     except UsageError as exc:
         raise _Usage(str(exc)) from None
     files = sum(len(s.files) for s in students)
@@ -292,9 +314,9 @@ def batch(
         WorkerPool(settings, jobs=jobs) as pool,
     ):
         results = grade_class(students, pool, seed=seed, progress=bar.update, pages=pages)
-    out.write_text(results_csv(results, sorted(exercise_table(settings))), encoding="utf-8")
+    out.write_text(results_csv(results, sorted(exercise_table(settings)), lang=lang), encoding="utf-8")
     if json_out is not None:
-        json_out.write_text(results_json(results) + "\n", encoding="utf-8")
+        json_out.write_text(results_json(results, lang=lang) + "\n", encoding="utf-8")
     if pages is not None:
         pages.finish(results)
 
@@ -419,12 +441,14 @@ def selftest(
     show_default=True,
     help="When students see the tests' results.",
 )
-def gradescope_bundle(out: Path, seed: int | None, visibility: str) -> None:
+@_lang
+def gradescope_bundle(out: Path, seed: int | None, visibility: str, lang: str | None) -> None:
     """Build a Gradescope autograder zip at OUT: its setup.sh installs Mesa's EGL and the grader,
-    its run_autograder grades /autograder/submission into /autograder/results/results.json."""
+    its run_autograder grades /autograder/submission into /autograder/results/results.json (in
+    --lang's language: GRADER_LANG in the bundle)."""
     from grader.platforms.gradescope import build_gradescope_bundle
 
-    names = build_gradescope_bundle(out, seed=seed, visibility=visibility)
+    names = build_gradescope_bundle(out, seed=seed, visibility=visibility, lang=lang)
     click.echo(f"{out}: {len(names)} files; upload it as the assignment's autograder (Ubuntu base image)")
 
 

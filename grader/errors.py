@@ -66,6 +66,12 @@ class GLError(GraderError):
     pass
 
 
+def said(exc: BaseException) -> str:
+    """An error's message as raised: a `grader.i18n.Message` keeps its id, so that it can be
+    said in the student's language (str(exc) would make it plain text)."""
+    return exc.args[0] if len(exc.args) == 1 and isinstance(exc.args[0], str) else str(exc)
+
+
 class GradingTimeout(Exception):
     """Raised inside the grading loop when the submission's deadline has passed, or a draw
     took far too long; its message, if any, is what the student is told."""

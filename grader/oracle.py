@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from grader.engine.scene import HostState, Scene
+from grader.i18n import N_
 
 if TYPE_CHECKING:  # _compare imports this module
     from grader.grading.compare import Selection
@@ -66,16 +67,17 @@ def undefined_causes(lighting: Lighting, index: np.ndarray) -> list[str]:
     if len(index) == 0:
         return []
     causes = {
-        "inverse() of a singular matrix (the model is scaled by 0)": np.full(
+        N_("inverse() of a singular matrix (the model is scaled by 0)"): np.full(
             len(index), abs(lighting.model_view_det) < 1e-12
         ),
-        "normalize() of a zero-length normal": lighting.normal_length[index] < 1e-12,
-        "normalize() of a zero vector: the light sits on the vertex": lighting.light_distance[index] < 1e-7,
-        "pow() of a negative base: dot(R, V) < 0 here, and pow(dot(R, V), matshin) is undefined "
-        "for a negative base (llvmpipe gives NaN); return no specular term when dot(R, V) < 0": (
-            lighting.r_dot_v[index] < 0
-        ),
-        "pow(0, 0): dot(R, V) = 0 with matshin = 0": (lighting.r_dot_v[index] == 0)
+        N_("normalize() of a zero-length normal"): lighting.normal_length[index] < 1e-12,
+        N_("normalize() of a zero vector: the light sits on the vertex"): lighting.light_distance[index]
+        < 1e-7,
+        N_(
+            "pow() of a negative base: dot(R, V) < 0 here, and pow(dot(R, V), matshin) is undefined "
+            "for a negative base (llvmpipe gives NaN); return no specular term when dot(R, V) < 0"
+        ): (lighting.r_dot_v[index] < 0),
+        N_("pow(0, 0): dot(R, V) = 0 with matshin = 0"): (lighting.r_dot_v[index] == 0)
         & (lighting.shininess[index] == 0),
     }
     weight = lighting.weight[index]

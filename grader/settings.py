@@ -13,6 +13,7 @@ from pydantic import AfterValidator, Field, ValidationError
 from pydantic_settings import BaseSettings, EnvSettingsSource, PydanticBaseSettingsSource, SettingsConfigDict
 
 from grader.errors import InvalidSetting
+from grader.i18n import DEFAULT_LANGUAGE, LANGUAGES
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 """The checkout this package runs from (its parent folder; site-packages when installed as a wheel)."""
@@ -195,6 +196,7 @@ class Settings(EnvSettings):
         "model_path",
         "worker_memory_mb",
         "image_size",
+        "lang",
     )
 
     seed: int = DEFAULT_SEED
@@ -230,10 +232,13 @@ class Settings(EnvSettings):
     """The reference shaders submissions are compared with."""
     model_path: Annotated[Path | None, Field(validation_alias="GRADER_MODEL")] = None
     """An OBJ to use instead of scenes/scene.toml's model (e.g. the course's Patricio.obj)."""
+    lang: Annotated[str, _one_of(*LANGUAGES)] = DEFAULT_LANGUAGE
+    """The language of the feedback (en, ca or es) where the caller does not choose one; it
+    changes the words, never the grades or the JSON's ids."""
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
         """Settings from GRADER_SEED, GRADER_TIME_LIMIT, GRADER_MODEL, GRADER_WORKER_MEMORY_MB (0:
-        no limit) and GRADER_IMAGE_SIZE in `environ` (by default os.environ); explicit overrides
+        no limit), GRADER_IMAGE_SIZE and GRADER_LANG in `environ` (by default os.environ); explicit overrides
         (not None) win. A bad value is an InvalidSetting naming the variable."""
         return cls._from(environ, only_set(overrides))

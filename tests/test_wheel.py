@@ -94,6 +94,8 @@ def test_the_wheel_carries_the_data_and_nothing_from_the_tests(wheel):
         assert name in names
     templates = [p.name for p in (ROOT / "grader" / "service" / "templates").glob("*.html")]
     assert templates and all(f"grader/service/templates/{t}" in names for t in templates)
+    # The feedback's catalogues, compiled at build time (setup.py), for gettext.
+    assert {"grader/locale/ca/LC_MESSAGES/grader.mo", "grader/locale/es/LC_MESSAGES/grader.mo"} <= names
     assert not [n for n in names if n.startswith("tests/") or "/tests/" in n or "__pycache__" in n]
 
 
@@ -113,6 +115,12 @@ def test_the_installed_wheel_runs_on_its_own_data(venv, tmp_path):
     from grader.selfcheck.bench import load_cases
 
     assert int(cases) == len(load_cases()) > 0
+
+    # In Catalan from the wheel's own compiled catalogue (no .po beside it to compile).
+    shader = tmp_path / "ex2.vert"
+    shader.write_bytes((ROOT / "examples" / "broken" / "ex2.vert").read_bytes())
+    result = _run([python, "-m", "grader.cli", "grade", str(shader), "--lang", "ca"], cwd=tmp_path)
+    assert result.returncode == 0 and result.stdout.startswith("ex2.vert: 9 / 10 punts"), result.stderr
 
     result = _run([python, "-m", "grader.cli", "selftest", "-q", "-e", "2"], cwd=tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr

@@ -12,15 +12,16 @@ from collections.abc import Mapping
 
 from grader.engine.protocol import Interface
 from grader.engine.scene import ShaderNames
+from grader.i18n import N_, Message
 
 ROLE_WORDS = {
-    "light_position": "the light's position",
-    "light_color": "the light's colour",
-    "ambient_light": "the ambient light",
-    "proj": "the projection matrix",
-    "view": "the view matrix",
-    "model": "the model matrix TG",
-    "normal_matrix": "the normal matrix",
+    "light_position": N_("the light's position"),
+    "light_color": N_("the light's colour"),
+    "ambient_light": N_("the ambient light"),
+    "proj": N_("the projection matrix"),
+    "view": N_("the view matrix"),
+    "model": N_("the model matrix TG"),
+    "normal_matrix": N_("the normal matrix"),
 }
 SKELETON = {"proj": "proj", "view": "view", "model": "TG"}
 
@@ -94,20 +95,20 @@ def assign_roles(
     light_roles["ambient_light"] = names.ambient_light
     sizes = {"normal_matrix": (9, 16), "proj": (16,), "view": (16,), "model": (16,)}
     for role, name in given.items():
-        claim(name, role, "named in the widget's uniform_names", sizes.get(role, (3, 4)))
+        claim(name, role, N_("named in the widget's uniform_names"), sizes.get(role, (3, 4)))
     # The program sets what the widget (or its C++) names, and nothing else in that role.
     taken |= set(given)
     for role, name in SKELETON.items():
-        claim(name, role, "the skeleton's name", (16,))
+        claim(name, role, N_("the skeleton's name"), (16,))
     for name in names.normal_matrix:
-        claim(name, "normal_matrix", "the skeleton's name", (9, 16))
+        claim(name, "normal_matrix", N_("the skeleton's name"), (9, 16))
     for role, spellings in light_roles.items():
         for name in spellings:
-            claim(name, role, "a name the course uses", (3, 4))
+            claim(name, role, N_("a name the course uses"), (3, 4))
     for name, components in usable.items():
         role = role_by_name(name, components)
         if role is not None:
-            claim(name, role, "what its name says", sizes.get(role, (3, 4)))
+            claim(name, role, N_("what its name says"), sizes.get(role, (3, 4)))
     return found
 
 
@@ -117,10 +118,12 @@ def space_hint(source: str, name: str | None) -> tuple[str, str] | None:
     if name is None:
         return None
     if set(tokens(name)) & SCO_WORDS:
-        return "SCO", f"its name {name!r} says SCO"
+        return "SCO", Message("its name {name} says SCO", name=repr(name))
     last = name.rsplit(".", 1)[-1]
     declared = re.search(rf"\b{re.escape(last)}\s*;[^\n]*//([^\n]*)", source)
     if declared is None:
         return None
     says = [space for space in ("SCO", "SCA") if re.search(rf"\b{space}\b", declared.group(1), re.IGNORECASE)]
-    return (says[0], f"the comment on {name!r} says {says[0]}") if len(says) == 1 else None
+    if len(says) != 1:
+        return None
+    return says[0], Message("the comment on {name} says {space}", name=repr(name), space=says[0])

@@ -16,6 +16,7 @@ from pyglm import glm
 
 from grader.engine.model import Material, Model, read_obj
 from grader.errors import SceneError
+from grader.i18n import Joined, Message, Point
 from grader.schemas import SceneSpec, validated
 
 Vec3 = tuple[float, float, float]
@@ -320,14 +321,15 @@ class HostState:
         return (p.x, p.y, p.z)
 
     def describe(self) -> str:
+        """The state in a report's words (the variant's label stays its name)."""
         parts = [self.label]
         if self.angle_y or self.angle_x:
-            parts.append(f"camera angleY {self.angle_y:.0f}°, angleX {self.angle_x:.0f}°")
+            parts.append(Message("camera angleY {y:.0f}°, angleX {x:.0f}°", y=self.angle_y, x=self.angle_x))
         if self.model_rotation is not None:
-            parts.append(f"model rotated {self.model_rotation[0]:.0f}°")
+            parts.append(Message("model rotated {angle:.0f}°", angle=self.model_rotation[0]))
         if self.model_scale != (1.0, 1.0, 1.0):
-            parts.append("scale (" + ", ".join(f"{s:.2f}" for s in self.model_scale) + ")")
-        return "; ".join(parts)
+            parts.append(Message("scale {scale:.2f}", scale=Point(self.model_scale)))
+        return Joined("; ", parts)
 
 
 def mat_to_numpy(m: glm.mat4 | glm.mat3) -> np.ndarray:

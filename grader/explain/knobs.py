@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from grader.i18n import N_
+
 CONCEPTS = (
     "position",
     "light_position",
@@ -41,7 +43,7 @@ class Knob:
 
 
 def _knob(id: str, concept: str, title: str, message: str, **changes: Any) -> Knob:
-    return Knob(id, concept, title, message, changes)
+    return Knob(id, concept, N_(title), N_(message), changes)
 
 
 LIGHT = "light_space"
@@ -50,8 +52,8 @@ KNOBS: tuple[Knob, ...] = (
     Knob(
         "wrong_matrix_order",
         "position",
-        "gl_Position = proj * TG * view * vertex: view and TG are swapped",
-        (
+        N_("gl_Position = proj * TG * view * vertex: view and TG are swapped"),
+        N_(
             "The vertex goes through TG (model to world), then view, then proj: gl_Position = proj * "
             "view * TG "
             "* vec4(vertex, 1.0)."
@@ -62,32 +64,32 @@ KNOBS: tuple[Knob, ...] = (
     Knob(
         "wrong_matrix_order",
         "position",
-        "gl_Position = view * proj * TG * vertex: the matrices are in the wrong order",
-        "Matrices apply right to left: gl_Position = proj * view * TG * vec4(vertex, 1.0).",
+        N_("gl_Position = view * proj * TG * vertex: the matrices are in the wrong order"),
+        N_("Matrices apply right to left: gl_Position = proj * view * TG * vec4(vertex, 1.0)."),
         {"position": "view_proj_tg"},
         quantity="position",
     ),
     Knob(
         "wrong_matrix_order",
         "position",
-        "gl_Position = TG * view * proj * vertex: the matrices are in reverse order",
-        "Matrices apply right to left: gl_Position = proj * view * TG * vec4(vertex, 1.0).",
+        N_("gl_Position = TG * view * proj * vertex: the matrices are in reverse order"),
+        N_("Matrices apply right to left: gl_Position = proj * view * TG * vec4(vertex, 1.0)."),
         {"position": "tg_view_proj"},
         quantity="position",
     ),
     Knob(
         "position_without_proj",
         "position",
-        "gl_Position = view * TG * vertex: proj is missing",
-        "gl_Position must be in clip space: gl_Position = proj * view * TG * vec4(vertex, 1.0).",
+        N_("gl_Position = view * TG * vertex: proj is missing"),
+        N_("gl_Position must be in clip space: gl_Position = proj * view * TG * vec4(vertex, 1.0)."),
         {"position": "view_tg"},
         quantity="position",
     ),
     Knob(
         "position_without_view",
         "position",
-        "gl_Position = proj * TG * vertex: view is missing",
-        "The camera is view: gl_Position = proj * view * TG * vec4(vertex, 1.0).",
+        N_("gl_Position = proj * TG * vertex: view is missing"),
+        N_("The camera is view: gl_Position = proj * view * TG * vec4(vertex, 1.0)."),
         {"position": "proj_tg"},
         quantity="position",
     ),
@@ -95,8 +97,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "light_not_in_sco",
         LIGHT,
-        "The light moves with the camera: posFocus is not multiplied by view",
-        (
+        N_("The light moves with the camera: posFocus is not multiplied by view"),
+        N_(
             "posFocus is given in SCA but used as if in SCO, so the light moves with the camera. Use (view * "
             "vec4(posFocus, 1.0)).xyz."
         ),
@@ -105,15 +107,15 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "light_through_model",
         LIGHT,
-        "The light moves with Patricio: posFocus is multiplied by view * TG",
-        "TG places Patricio, not the light: the light in SCO is (view * vec4(posFocus, 1.0)).xyz.",
+        N_("The light moves with Patricio: posFocus is multiplied by view * TG"),
+        N_("TG places Patricio, not the light: the light in SCO is (view * vec4(posFocus, 1.0)).xyz."),
         light_matrix="view_tg",
     ),
     _knob(
         "light_view_twice",
         LIGHT,
-        "The light goes through view twice",
-        (
+        N_("The light goes through view twice"),
+        N_(
             "posFocus is multiplied by view once to reach SCO (and not at all if the program passes it "
             "already "
             "in SCO)."
@@ -123,8 +125,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "light_vector_object_space",
         LIGHT,
-        "L = posFocus - vertex mixes spaces: the light in SCA, the vertex in object space",
-        (
+        N_("L = posFocus - vertex mixes spaces: the light in SCA, the vertex in object space"),
+        N_(
             "Take both to SCO before subtracting: L = normalize(focusSCO.xyz - vertSCO.xyz), with vertSCO = "
             "view * TG * vec4(vertex, 1.0)."
         ),
@@ -133,8 +135,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "light_as_direction",
         LIGHT,
-        "The light's position is used as a direction",
-        (
+        N_("The light's position is used as a direction"),
+        N_(
             "posFocus is a point: L goes from the vertex to it, L = normalize(focusSCO.xyz - "
             "vertSCO.xyz), not "
             "normalize(focusSCO.xyz)."
@@ -145,8 +147,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "object_space_normal",
         "normals",
-        "The normal is used in object space",
-        (
+        N_("The normal is used in object space"),
+        N_(
             "The normal from the model is in object space; lighting is computed in SCO. Transform it with "
             "NormalMatrix = inverse(transpose(mat3(view * TG))) and normalize it."
         ),
@@ -155,8 +157,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "no_normal_matrix",
         "normals",
-        "The normal is transformed with mat3(view * TG), not NormalMatrix",
-        (
+        N_("The normal is transformed with mat3(view * TG), not NormalMatrix"),
+        N_(
             "mat3(view * TG) bends normals when the model is scaled non-uniformly. Use NormalMatrix = "
             "inverse(transpose(mat3(view * TG))) on the normal, then normalize."
         ),
@@ -165,8 +167,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "normal_matrix_transposed",
         "normals",
-        "The normal is transformed with transpose(mat3(view * TG)), not NormalMatrix",
-        (
+        N_("The normal is transformed with transpose(mat3(view * TG)), not NormalMatrix"),
+        N_(
             "transpose(M) (or normal * M) is not the inverse of the transpose once the model rotates or "
             "scales. Use NormalMatrix = inverse(transpose(mat3(view * TG))) * normal, then normalize."
         ),
@@ -175,8 +177,8 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "normal_row_vector",
         "normals",
-        "normal * NormalMatrix: the normal is multiplied as a row vector",
-        (
+        N_("normal * NormalMatrix: the normal is multiplied as a row vector"),
+        N_(
             "normal * inverse(transpose(M)) is inverse(M) * normal, right only while the camera does not "
             "rotate. Write NormalMatrix * normal."
         ),
@@ -185,15 +187,18 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "normal_in_world_space",
         "normals",
-        "The normal is taken to SCA with TG only, while the rest is in SCO",
-        "Lighting is computed in SCO: NormalMatrix = inverse(transpose(mat3(view * TG))), not of TG alone.",
+        N_("The normal is taken to SCA with TG only, while the rest is in SCO"),
+        N_(
+            "Lighting is computed in SCO: NormalMatrix = inverse(transpose(mat3(view * TG))), "
+            "not of TG alone."
+        ),
         normal="world",
     ),
     _knob(
         "normal_not_normalized",
         "normals",
-        "The normal is not normalized",
-        (
+        N_("The normal is not normalized"),
+        N_(
             "TG scales the model, so NormalMatrix * normal is not unit length. Normalize the normal after "
             "transforming it."
         ),
@@ -203,22 +208,22 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "light_vector_not_normalized",
         "diffuse",
-        "L is not normalized",
-        "L = posFocusSCO - vertSCO must be normalized before dot(L, N).",
+        N_("L is not normalized"),
+        N_("L = posFocusSCO - vertSCO must be normalized before dot(L, N)."),
         normalize_l=False,
     ),
     _knob(
         "light_vector_flipped",
         "diffuse",
-        "L points from the light to the vertex",
-        "L goes from the vertex to the light: L = normalize(focusSCO.xyz - vertSCO.xyz).",
+        N_("L points from the light to the vertex"),
+        N_("L goes from the vertex to the light: L = normalize(focusSCO.xyz - vertSCO.xyz)."),
         flip_l=True,
     ),
     _knob(
         "diffuse_not_clamped",
         "diffuse",
-        "The diffuse term is not clamped",
-        (
+        N_("The diffuse term is not clamped"),
+        N_(
             "Where dot(L, N) < 0 the light is behind the face: the diffuse term must be 0 there (if "
             "(dot(L, N) "
             "> 0) or max(0.0, dot(L, N)))."
@@ -228,52 +233,52 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "materials_swapped",
         "diffuse",
-        "matdiff and matspec are swapped",
-        "The diffuse term uses matdiff and the specular term uses matspec.",
+        N_("matdiff and matspec are swapped"),
+        N_("The diffuse term uses matdiff and the specular term uses matspec."),
         diffuse_material="matspec",
         specular_material="matdiff",
     ),
     _knob(
         "diffuse_with_matspec",
         "diffuse",
-        "The diffuse term uses matspec instead of matdiff",
-        "The diffuse term is colFocus * matdiff * dot(L, N).",
+        N_("The diffuse term uses matspec instead of matdiff"),
+        N_("The diffuse term is colFocus * matdiff * dot(L, N)."),
         diffuse_material="matspec",
     ),
     _knob(
         "diffuse_without_light_color",
         "diffuse",
-        "The diffuse term leaves out the light's colour",
-        "The diffuse term is colFocus * matdiff * dot(L, N): multiply by the light's colour.",
+        N_("The diffuse term leaves out the light's colour"),
+        N_("The diffuse term is colFocus * matdiff * dot(L, N): multiply by the light's colour."),
         diffuse_light_color=False,
     ),
     # Ambient
     _knob(
         "ambient_missing",
         "ambient",
-        "The ambient term is missing",
-        "Add Ambient() = llumAmbient * matamb to the colour.",
+        N_("The ambient term is missing"),
+        N_("Add Ambient() = llumAmbient * matamb to the colour."),
         ambient="none",
     ),
     _knob(
         "ambient_without_matamb",
         "ambient",
-        "The ambient term ignores matamb",
-        "The ambient term is llumAmbient * matamb, not llumAmbient alone.",
+        N_("The ambient term ignores matamb"),
+        N_("The ambient term is llumAmbient * matamb, not llumAmbient alone."),
         ambient="plain",
     ),
     _knob(
         "ambient_with_matdiff",
         "ambient",
-        "The ambient term uses matdiff instead of matamb",
-        "The ambient term is llumAmbient * matamb.",
+        N_("The ambient term uses matdiff instead of matamb"),
+        N_("The ambient term is llumAmbient * matamb."),
         ambient="matdiff",
     ),
     Knob(
         "untouched_skeleton",
         "diffuse",
-        "The skeleton's shader, unchanged: fcolor = matdiff",
-        (
+        N_("The skeleton's shader, unchanged: fcolor = matdiff"),
+        N_(
             "The shader still writes fcolor = matdiff. Compute the lighting: Ambient() + Difus() (+ "
             "Especular() from exercise 2)."
         ),
@@ -284,16 +289,16 @@ KNOBS: tuple[Knob, ...] = (
     Knob(
         "lambert_for_phong",
         "specular",
-        "No specular term (Lambert where Phong is asked)",
-        "Add Especular(): matspec * colFocus * pow(dot(R, V), matshin), added to ambient + diffuse.",
+        N_("No specular term (Lambert where Phong is asked)"),
+        N_("Add Especular(): matspec * colFocus * pow(dot(R, V), matshin), added to ambient + diffuse."),
         {"specular": False},
         priced=False,
     ),
     _knob(
         "reflect_wrong_sign",
         "specular",
-        "R = reflect(L, N): the sign of reflect's first argument is flipped",
-        (
+        N_("R = reflect(L, N): the sign of reflect's first argument is flipped"),
+        N_(
             "reflect(I, N) reflects the incident direction, which goes from the light to the vertex: R = "
             "reflect(-L, N)."
         ),
@@ -302,36 +307,36 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "reflect_arguments_swapped",
         "specular",
-        "R = reflect(N, L): reflect's arguments are swapped",
-        "reflect(I, N) reflects I about the normal N: R = reflect(-L, N).",
+        N_("R = reflect(N, L): reflect's arguments are swapped"),
+        N_("reflect(I, N) reflects I about the normal N: R = reflect(-L, N)."),
         reflect="N,L",
     ),
     _knob(
         "view_vector_flipped",
         "specular",
-        "V points away from the camera",
-        "The camera is at the origin of SCO, so V = normalize(-vertSCO.xyz).",
+        N_("V points away from the camera"),
+        N_("The camera is at the origin of SCO, so V = normalize(-vertSCO.xyz)."),
         view_vector="flipped",
     ),
     _knob(
         "view_vector_not_normalized",
         "specular",
-        "V is not normalized",
-        "V = normalize(-vertSCO.xyz): dot(R, V) must be a cosine.",
+        N_("V is not normalized"),
+        N_("V = normalize(-vertSCO.xyz): dot(R, V) must be a cosine."),
         normalize_v=False,
     ),
     _knob(
         "view_vector_to_world_origin",
         "specular",
-        "V points to the world's origin, not to the camera",
-        "The camera is at the origin of SCO: V = normalize(-vertSCO.xyz).",
+        N_("V points to the world's origin, not to the camera"),
+        N_("The camera is at the origin of SCO: V = normalize(-vertSCO.xyz)."),
         view_vector="world_origin",
     ),
     _knob(
         "blinn_phong",
         "specular",
-        "Blinn-Phong's half vector instead of Phong's reflected vector",
-        (
+        N_("Blinn-Phong's half vector instead of Phong's reflected vector"),
+        N_(
             "The lab's specular term is Phong's: pow(dot(R, V), matshin) with R = reflect(-L, N), not "
             "pow(dot(N, H), matshin)."
         ),
@@ -340,53 +345,58 @@ KNOBS: tuple[Knob, ...] = (
     _knob(
         "specular_with_matdiff",
         "specular",
-        "The specular term uses matdiff instead of matspec",
-        "The specular term is matspec * colFocus * pow(dot(R, V), matshin).",
+        N_("The specular term uses matdiff instead of matspec"),
+        N_("The specular term is matspec * colFocus * pow(dot(R, V), matshin)."),
         specular_material="matdiff",
     ),
     _knob(
         "specular_without_light_color",
         "specular",
-        "The specular term leaves out the light's colour",
-        "The specular term is matspec * colFocus * pow(dot(R, V), matshin): multiply by the light's colour.",
+        N_("The specular term leaves out the light's colour"),
+        N_(
+            "The specular term is matspec * colFocus * pow(dot(R, V), matshin): "
+            "multiply by the light's colour."
+        ),
         specular_light_color=False,
     ),
     # Guards
     _knob(
         "specular_without_guard",
         "guards",
-        "The specular term has no dot(N, L) guard",
-        "Where dot(N, L) < 0 the light does not reach the face: return no specular term there.",
+        N_("The specular term has no dot(N, L) guard"),
+        N_("Where dot(N, L) < 0 the light does not reach the face: return no specular term there."),
         specular_guard_nl=False,
     ),
     _knob(
         "specular_without_rv_guard",
         "guards",
-        "The specular term has no dot(R, V) guard",
-        "pow(dot(R, V), matshin) is undefined for dot(R, V) < 0: return no specular term there.",
+        N_("The specular term has no dot(R, V) guard"),
+        N_("pow(dot(R, V), matshin) is undefined for dot(R, V) < 0: return no specular term there."),
         specular_guard_rv=False,
     ),
     _knob(
         "specular_without_shininess_guard",
         "guards",
-        "The specular term has no matshin == 0 guard",
-        "A material with matshin = 0 has no highlight: return no specular term there (pow(x, 0) is 1, "
-        "and pow(0, 0) is undefined in GLSL).",
+        N_("The specular term has no matshin == 0 guard"),
+        N_(
+            "A material with matshin = 0 has no highlight: return no specular term there (pow(x, 0) is 1, "
+            "and pow(0, 0) is undefined in GLSL)."
+        ),
         shininess_guard=False,
     ),
     # Fitted values
     Knob(
         "wrong_light_position",
         "light_position",
-        "The light is at {value} in SCA",
-        "Your light is at {value} in SCA; {expected}.",
+        N_("The light is at {value} in SCA"),
+        N_("Your light is at {value} in SCA; {expected}."),
         fitted="light_position",
     ),
     Knob(
         "light_fixed_in_sco",
         LIGHT,
-        "The light is fixed at {value} in SCO: it moves with the camera",
-        (
+        N_("The light is fixed at {value} in SCO: it moves with the camera"),
+        N_(
             "Your light sits at {value} in SCO, so it moves with the camera; {expected}, and is taken to SCO "
             "with view."
         ),
@@ -396,22 +406,22 @@ KNOBS: tuple[Knob, ...] = (
     Knob(
         "light_color_ignored",
         "light_color",
-        "The light's colour is {value}",
-        "Your light's colour is {value}; {expected}.",
+        N_("The light's colour is {value}"),
+        N_("Your light's colour is {value}; {expected}."),
         fitted="light_color",
     ),
     Knob(
         "ambient_light_ignored",
         "ambient",
-        "The ambient light is {value}",
-        "Your ambient light is {value}; {expected}.",
+        N_("The ambient light is {value}"),
+        N_("Your ambient light is {value}; {expected}."),
         fitted="ambient_light",
     ),
     Knob(
         "shininess_fixed",
         "specular",
-        "pow(..., {value}): the exponent is fixed, not matshin",
-        "The exponent is the material's shininess: pow(dot(R, V), matshin).",
+        N_("pow(..., {value}): the exponent is fixed, not matshin"),
+        N_("The exponent is the material's shininess: pow(dot(R, V), matshin)."),
         fitted="shininess",
     ),
 )

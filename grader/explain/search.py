@@ -20,6 +20,7 @@ from grader.grading.capture import StudentRun
 from grader.grading.compare import PASS_FRACTION, POSITION_TOLERANCE, UNSTABLE, color_tolerance
 from grader.grading.exercises import Exercise
 from grader.grading.reference import ReferenceSide, canonical
+from grader.i18n import N_, Message, Point
 
 # Rows a candidate is tried on first (half where the student differs from the reference):
 # most candidates are turned down there, on a fiftieth of the rows.
@@ -353,10 +354,33 @@ def _fit(
 
 
 # What a fitted value is, in the report's words: (what, the program's uniform, what it sets).
+# A fitted value the program never changes, whatever it sets: (title, message, what the
+# exercise sets), each in full so that a translation can agree with its noun.
 FITTED_WORDS = {
-    "light_position": ("light", "posFocus", "position"),
-    "light_color": ("light's colour", "colorFocus", "colour"),
-    "ambient_light": ("ambient light", "llumAmbient", "ambient light"),
+    "light_position": (
+        N_("The light stays at {value} whatever the program sets"),
+        N_(
+            "Your light stays at {value} whichever position the program sets: use the posFocus "
+            "uniform, not a constant."
+        ),
+        N_("exercise {number} has it at {value} in SCA"),
+    ),
+    "light_color": (
+        N_("The light's colour stays at {value} whatever the program sets"),
+        N_(
+            "Your light's colour stays at {value} whichever colour the program sets: use the "
+            "colorFocus uniform, not a constant."
+        ),
+        N_("exercise {number} has it at {value}"),
+    ),
+    "ambient_light": (
+        N_("The ambient light stays at {value} whatever the program sets"),
+        N_(
+            "Your ambient light stays at {value} whichever ambient light the program sets: use the "
+            "llumAmbient uniform, not a constant."
+        ),
+        N_("exercise {number} has it at {value}"),
+    ),
 }
 
 
@@ -365,24 +389,20 @@ def describe(turned: Turned, exercise: Exercise, states: list[Any]) -> tuple[str
     knob = turned.knob
     if turned.value is None:
         return knob.id, knob.title, knob.message
-    value = _format(turned.value)
+    value = _point(turned.value)
     if knob.fitted == "shininess":
-        return knob.id, knob.title.format(value=f"{turned.value[0]:.4g}"), knob.message
+        # The exponent is GLSL (pow(..., 8.5)), written as GLSL in every language.
+        exponent = f"{turned.value[0]:.4g}"
+        return knob.id, Message(knob.title, value=exponent), knob.message
     fitted = str(knob.fitted)
-    what, uniform, ignored = FITTED_WORDS[fitted]
+    stays, stays_message, has_it = FITTED_WORDS[fitted]
     set_values = {tuple(getattr(s, fitted)) for s in states}
     if len(set_values) > 1:
-        title = f"The {what} stays at {value} whatever the program sets"
-        message = (
-            f"Your {what} stays at {value} whichever {ignored} the program sets: use the {uniform} uniform, "
-            "not a constant."
-        )
-        return ("light_hardcoded" if fitted == "light_position" else knob.id), title, message
-    expected = f"exercise {exercise.number} has it at {_format(next(iter(set_values)))}"
-    if fitted == "light_position":
-        expected += " in SCA"
-    return knob.id, knob.title.format(value=value), knob.message.format(value=value, expected=expected)
+        knob_id = "light_hardcoded" if fitted == "light_position" else knob.id
+        return knob_id, Message(stays, value=value), Message(stays_message, value=value)
+    expected = Message(has_it, number=exercise.number, value=_point(next(iter(set_values))))
+    return knob.id, Message(knob.title, value=value), Message(knob.message, value=value, expected=expected)
 
 
-def _format(values: tuple[float, ...]) -> str:
-    return "(" + ", ".join(f"{0.0 if abs(v) < 5e-3 else v:.2f}" for v in values) + ")"
+def _point(values: tuple[float, ...]) -> Point:
+    return Point(0.0 if abs(v) < 5e-3 else v for v in values)

@@ -18,6 +18,7 @@ from grader.errors import GradingTimeout
 from grader.grading.compare import SampleCompare, color_errors, compare_positions
 from grader.grading.exercises import Exercise
 from grader.grading.reference import ReferenceSide, canonical
+from grader.i18n import N_, Message
 
 
 @dataclass(frozen=True)
@@ -112,13 +113,17 @@ def _capture(
         # A draw the reference makes in a fraction of a millisecond: a loop the driver cut
         # short (or one that ends too late). The rest would only take the worker longer.
         reference = (
-            f"the reference takes {1000 * ref.fastest_figure_s:.1f} ms"
+            Message("the reference takes {ms:.1f} ms", ms=1000 * ref.fastest_figure_s)
             if ref.fastest_figure_s < float("inf")
-            else "the reference takes well under a millisecond"
+            else N_("the reference takes well under a millisecond")
         )
         raise GradingTimeout(
-            f"Grading stopped: one draw of the scene took {elapsed:.2f} s, where {reference}. "
-            "Look for a loop that never ends or runs very many times."
+            Message(
+                "Grading stopped: one draw of the scene took {seconds:.2f} s, where {reference}. "
+                "Look for a loop that never ends or runs very many times.",
+                seconds=elapsed,
+                reference=reference,
+            )
         )
     if drawn == "figure" and not run.captures.copies_checked:
         # A macro can spell gl_VertexID: the submission's first draw of Patricio is also drawn

@@ -22,6 +22,7 @@ from grader.grading.compare import (
 from grader.grading.exercises import Check, Exercise
 from grader.grading.judge import judge_floor_wall_material, judge_keys, judge_light_uniforms
 from grader.grading.reference import ReferenceSide, render
+from grader.i18n import N_, Joined, Message, Point
 from grader.report.records import CheckResult
 from grader.submission.widget import Widget
 
@@ -130,8 +131,13 @@ def _capture_result(
         message = check.message
         if worst is not None:
             details["worst"] = describe_sample(ref, worst)
-            where, want, got = details["worst"]["where"], format_vector(worst[5]), format_vector(worst[4])
-            message += f" For example {where}: expected {want}, got {got}."
+            example = Message(
+                "For example {where}: expected {expected:.3f}, got {got:.3f}.",
+                where=details["worst"]["where"],
+                expected=Point(worst[5]),
+                got=Point(worst[4]),
+            )
+            message = Joined(" ", (message, example))
     return CheckResult(check.name, check.title, score, check.points, passed, message, details)
 
 
@@ -141,11 +147,14 @@ def describe_sample(ref: ReferenceSide, worst: Worst) -> dict[str, Any]:
     index = ref.scene.drawn_row(obj, sample)
     if obj == "figure":
         material = ref.scene.figure.materials[int(ref.scene.figure.material_index[index])].name
-        place = f"Patricio's vertex {index} (material {material})"
+        place = Message(
+            "Patricio's vertex {index} (material {material})", index=str(index), material=material
+        )
     else:
-        place = f"the {obj}'s vertex {index}"
+        vertex = N_("the floor's vertex {index}") if obj == "floor" else N_("the wall's vertex {index}")
+        place = Message(vertex, index=str(index))
     return {
-        "where": f"{place}, {state.describe()}",
+        "where": Joined(", ", (place, state.describe())),
         "object": obj,
         "vertex": index,
         "variant": state.label,
@@ -177,7 +186,8 @@ def image_check(
         )
     score = partial_credit(check.points, compared.ok_fraction, IMAGE_PASS_FRACTION)
     passed = score >= check.points
-    message = "" if passed else f"{check.message} {compared.mismatch_fraction:.1%} of the pixels differ."
+    differ = Message("{fraction:.1%} of the pixels differ.", fraction=compared.mismatch_fraction)
+    message = "" if passed else Joined(" ", (check.message, differ))
     return CheckResult(
         check.name,
         check.title,
@@ -187,7 +197,3 @@ def image_check(
         message,
         {"mismatch_fraction": round(compared.mismatch_fraction, 5), "variant": state.label},
     )
-
-
-def format_vector(values: np.ndarray) -> str:
-    return "(" + ", ".join("nan" if not np.isfinite(v) else f"{v:.3f}" for v in values) + ")"

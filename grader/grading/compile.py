@@ -29,6 +29,7 @@ from grader.engine.protocol import CompiledProgram, Interface, ShaderBuildError
 from grader.engine.scene import ShaderNames
 from grader.grading.compile_guard import ARRAY_VALUES_LIMIT, REAL_TERMS, SIZE_CAP, Growth, estimate
 from grader.grading.exercises import load_exercises, select
+from grader.i18n import N_, Joined, Message
 from grader.report.records import STATUS_COMPILE_ERROR, CompileResult, Finding, Report
 
 _VERSION = re.compile(r"^\s*#\s*version\s+(\d+)", re.MULTILINE)
@@ -51,26 +52,27 @@ def explain_build_error(source: str, error: ShaderBuildError) -> CompileResult:
 def _explain(source: str, log: str) -> str:
     version = _VERSION.search(source)
     if version is None:
-        return (
+        return N_(
             "The shader has no '#version 330 core' line. It must be the first line: without it "
             "the compiler reads the shader as GLSL 1.10, where 'in' and 'out' do not exist."
         )
     if version.group(1) != "330" and "version" in log.lower():
-        return (
-            f"The shader asks for '#version {version.group(1)}'; the lab's shaders are '#version 330 core'."
+        return Message(
+            "The shader asks for '#version {version}'; the lab's shaders are '#version 330 core'.",
+            version=version.group(1),
         )
     if "fcolor" in log and "declared as type" in log:
-        return (
+        return N_(
             "'fcolor' has the wrong type. The fragment shader reads 'in vec3 fcolor', so the "
             "vertex shader must declare 'out vec3 fcolor;'."
         )
     if "varying fcolor undeclared" in log or ("fcolor" in log and "no matching output" in log):
-        return (
+        return N_(
             "The vertex shader has no 'out vec3 fcolor'. The fragment shader reads 'in vec3 "
             "fcolor', so declare 'out vec3 fcolor;' and write the vertex's colour to it."
         )
     if "gl_Position" in log:
-        return "The shader must write gl_Position = proj * view * TG * vec4(vertex, 1.0)."
+        return N_("The shader must write gl_Position = proj * view * TG * vec4(vertex, 1.0).")
     return ""
 
 
@@ -83,39 +85,49 @@ def interface_findings(interface: Interface, names: ShaderNames, set_uniforms: s
             continue
         if name not in provided:
             close = difflib.get_close_matches(name, list(provided), n=1)
-            hint = f" Did you mean '{close[0]}'?" if close else ""
-            findings.append(
-                Finding(
-                    "unknown_attribute",
-                    f"The shader reads the attribute '{name}', which the program does not provide (it "
-                    f"stays 0). The program provides: {', '.join(provided)}.{hint}",
-                )
+            text = Message(
+                "The shader reads the attribute '{name}', which the program does not provide (it "
+                "stays 0). The program provides: {provided}.",
+                name=name,
+                provided=", ".join(provided),
             )
+            if close:
+                text = Joined(" ", (text, Message("Did you mean '{name}'?", name=close[0])))
+            findings.append(Finding("unknown_attribute", text))
         elif dim != provided[name] or interface.attribute_types.get(name) != "f":
             expected = "float" if provided[name] == 1 else f"vec{provided[name]}"
             findings.append(
                 Finding(
                     "attribute_type",
-                    f"The attribute '{name}' must be declared 'in {expected} {name};' as in the skeleton.",
+                    Message(
+                        "The attribute '{name}' must be declared 'in {type} {name};' as in the skeleton.",
+                        name=name,
+                        type=expected,
+                    ),
                 )
             )
     if "vertex" not in interface.attributes:
         findings.append(
             Finding(
                 "unused_attribute",
-                "The shader never reads the attribute 'vertex': gl_Position must be "
-                "proj * view * TG * vec4(vertex, 1.0).",
+                N_(
+                    "The shader never reads the attribute 'vertex': gl_Position must be "
+                    "proj * view * TG * vec4(vertex, 1.0)."
+                ),
             )
         )
     for name in sorted(set(interface.uniforms) - set_uniforms):
         findings.append(
             Finding(
                 "unset_uniform",
-                f"The uniform '{name}' is not one the program sets (or not with the type it has), "
-                "so it stays 0. The program sets mat4 proj, view and TG, mat3 NormalMatrix, and the "
-                "light uniforms as vec3 (posFocus, colorFocus or colFocus, llumAmbient, or names "
-                "that say as much: posFoc, focus.pos, luzAmbiente...); give other names in the "
-                "widget's uniform_names.",
+                Message(
+                    "The uniform '{name}' is not one the program sets (or not with the type it has), "
+                    "so it stays 0. The program sets mat4 proj, view and TG, mat3 NormalMatrix, and the "
+                    "light uniforms as vec3 (posFocus, colorFocus or colFocus, llumAmbient, or names "
+                    "that say as much: posFoc, focus.pos, luzAmbiente...); give other names in the "
+                    "widget's uniform_names.",
+                    name=name,
+                ),
             )
         )
     return findings
@@ -146,11 +158,12 @@ COMPILE_CRASH_EXITS = frozenset(
 driver bug (a crash elsewhere is the signal's negative number, as multiprocessing reports it)."""
 _SIGNALS = (signal.SIGALRM, *sorted(COMPILE_CRASH_EXITS))
 
-_HINT = (
+_HINT = N_(
     "Look for what makes it big once expanded: a function that calls another several times "
     "(keep the result in a variable instead), a #define that repeats another macro, or a long "
     "list of values (compute them instead)."
 )
+NOT_COMPILED = N_("The shader does not compile; nothing was graded.")
 
 
 class CompileTooLong(ShaderBuildError):
@@ -166,56 +179,74 @@ def _about(n: int, more: bool = False) -> str:
     """'about 21,000,000' (two significant digits), or 'more than 50,000' where the expansion
     was stopped at n."""
     if n >= SIZE_CAP:
-        return "more than a million billion"
+        return N_("more than a million billion")
     if more:
         unit = 10 ** max(0, len(str(n - 1)) - 2)
-        return f"more than {(n - 1) // unit * unit:,}"
-    return f"about {n:,}" if n < 10_000 else f"about {round(n, 2 - len(str(n))):,}"
+        return Message("more than {n:,}", n=(n - 1) // unit * unit)
+    return Message("about {n:,}", n=n if n < 10_000 else round(n, 2 - len(str(n))))
 
 
 def _times(n: int) -> str:
-    return {1: "once", 2: "twice"}.get(n, f"{n:,} times")
+    return {1: N_("once"), 2: N_("twice")}.get(n) or Message("{n:,} times", n=n)
 
 
 def _links(growth: Growth, verb: str) -> str:
     """'f19 calls f18 twice, f18 calls f17 twice, f17 calls f16 twice, and so on'."""
     shown = [c for c in growth.chain if c[2] > 1] or list(growth.chain)
-    text = ", ".join(f"{user} {verb} {used} {_times(t)}" for user, used, t in shown[:3])
-    return text + (", and so on" if len(shown) > 3 else "")
+    link = N_("{user} calls {used} {times}") if verb == "calls" else N_("{user} uses {used} {times}")
+    text = Joined(", ", (Message(link, user=user, used=used, times=_times(t)) for user, used, t in shown[:3]))
+    return Message("{links}, and so on", links=text) if len(shown) > 3 else text
 
 
 def describe(growth: Growth) -> str:
     """What expands, how much and how, in one sentence of the student's words."""
     if growth.what == "functions":
-        return (
-            f"The compiler replaces every function call with the function's body, and its {growth.count} "
-            f"functions then expand to {_about(growth.size)} terms (names, numbers and symbols), because "
-            f"{_links(growth, 'calls')}."
+        return Message(
+            "The compiler replaces every function call with the function's body, and its {count} "
+            "functions then expand to {about} terms (names, numbers and symbols), because {links}.",
+            count=growth.count,
+            about=_about(growth.size),
+            links=_links(growth, "calls"),
         )
     if growth.what == "macros":
-        how = _links(growth, "uses") or f"{growth.name} is used many times"
-        return (
-            f"Its #define macros expand to {_about(growth.size, growth.more)} terms (names, numbers and "
-            f"symbols) before the compiler reads them, because {how}."
+        how = _links(growth, "uses") or Message("{name} is used many times", name=growth.name)
+        return Message(
+            "Its #define macros expand to {about} terms (names, numbers and symbols) before the "
+            "compiler reads them, because {how}.",
+            about=_about(growth.size, growth.more),
+            how=how,
         )
     if growth.what == "arrays":
-        arrays = "its array lists" if growth.count == 1 else f"its {growth.count} arrays list"
-        return (
-            f"{arrays[0].upper()}{arrays[1:]} {growth.size:,} values, and the compiler's time grows with "
-            f"the square of that number: {ARRAY_VALUES_LIMIT:,} take it half a second, 20,000 minutes."
+        arrays = (
+            N_(
+                "Its array lists {size:,} values, and the compiler's time grows with the square of "
+                "that number: {limit:,} take it half a second, 20,000 minutes."
+            )
+            if growth.count == 1
+            else N_(
+                "Its {count} arrays list {size:,} values, and the compiler's time grows with the square "
+                "of that number: {limit:,} take it half a second, 20,000 minutes."
+            )
         )
-    return (
-        f"Line {growth.line} chains {growth.size:,} operations in one expression, and the compiler "
-        "crashes on expressions past about 15,000 deep."
+        return Message(arrays, count=growth.count, size=growth.size, limit=ARRAY_VALUES_LIMIT)
+    return Message(
+        "Line {line} chains {size:,} operations in one expression, and the compiler crashes on "
+        "expressions past about 15,000 deep.",
+        line=growth.line,
+        size=growth.size,
     )
 
 
 def _advice(growth: Growth) -> str:
     return {
-        "functions": "Call each function once and keep its result in a variable instead of calling it again.",
-        "macros": "Use a variable or a function instead of a macro that repeats another macro.",
-        "arrays": f"Compute the values instead of listing them (at most {ARRAY_VALUES_LIMIT:,} in all).",
-        "nesting": "Split it into several statements that add to a variable.",
+        "functions": N_(
+            "Call each function once and keep its result in a variable instead of calling it again."
+        ),
+        "macros": N_("Use a variable or a function instead of a macro that repeats another macro."),
+        "arrays": Message(
+            "Compute the values instead of listing them (at most {limit:,} in all).", limit=ARRAY_VALUES_LIMIT
+        ),
+        "nesting": N_("Split it into several statements that add to a variable."),
     }[growth.what]
 
 
@@ -227,22 +258,34 @@ def expansion_error(source: str) -> CompileResult | None:
     if growth is None:
         return None
     if growth.what == "nesting":
-        opening = "This shader is nested too deeply to compile"
-        real = "The lab's shaders chain under 20."
+        opening = N_("This shader is nested too deeply to compile")
+        real = N_("The lab's shaders chain under 20.")
     else:
-        opening = "This shader takes too long to compile"
+        opening = N_("This shader takes too long to compile")
         real = (
-            "The lab's shaders list no array values."
+            N_("The lab's shaders list no array values.")
             if growth.what == "arrays"
-            else f"The lab's shaders expand to under {REAL_TERMS:,} terms."
+            else Message("The lab's shaders expand to under {terms:,} terms.", terms=REAL_TERMS)
         )
-    explanation = f"{opening}: {describe(growth)[0].lower()}{describe(growth)[1:]} {real} {_advice(growth)}"
+    explanation = Message(
+        "{opening}: {description!l} {real} {advice}",
+        opening=opening,
+        description=describe(growth),
+        real=real,
+        advice=_advice(growth),
+    )
     size = _about(growth.size, growth.more)
     short = {
-        "functions": f"too long to compile: {growth.name} expands to {size} terms once its calls are inlined",
-        "macros": f"too long to compile: its macros expand to {size} terms",
-        "arrays": f"too long to compile: {growth.size:,} array values",
-        "nesting": f"too deeply nested to compile: {growth.size:,} operations in one expression",
+        "functions": Message(
+            "too long to compile: {name} expands to {size} terms once its calls are inlined",
+            name=growth.name,
+            size=size,
+        ),
+        "macros": Message("too long to compile: its macros expand to {size} terms", size=size),
+        "arrays": Message("too long to compile: {size:,} array values", size=growth.size),
+        "nesting": Message(
+            "too deeply nested to compile: {size:,} operations in one expression", size=growth.size
+        ),
     }[growth.what]
     lines = source.splitlines()
     text = lines[growth.line - 1].strip() if 0 < growth.line <= len(lines) else ""
@@ -371,14 +414,16 @@ def stopped_report(settings: Any, job: Any, exitcode: int | None) -> Report | No
     """The report of a job whose worker ended while compiling it (`bounded_compile`), from the
     worker's exit status; None for any other end. `settings`: Settings, `job`: GradeJob."""
     if exitcode == COMPILE_TIMEOUT_EXIT:
-        explanation = (
-            f"This shader takes too long to compile: the driver was still compiling it after "
-            f"{COMPILE_LIMIT_S:g} s (the lab's shaders compile in under 0.1 s), so it was stopped."
+        stopped = Message(
+            "This shader takes too long to compile: the driver was still compiling it after {limit:g} s "
+            "(the lab's shaders compile in under 0.1 s), so it was stopped.",
+            limit=COMPILE_LIMIT_S,
         )
     elif exitcode in COMPILE_CRASH_EXITS:
-        explanation = (
+        stopped = Message(
             "This shader could not be compiled: the compiler crashed while compiling it, most likely "
-            f"because it needed more than {COMPILE_MEMORY_MB:,} MB of memory."
+            "because it needed more than {memory:,} MB of memory.",
+            memory=COMPILE_MEMORY_MB,
         )
     else:
         return None
@@ -388,16 +433,12 @@ def stopped_report(settings: Any, job: Any, exitcode: int | None) -> Report | No
         key=lambda g: g.size,
         default=None,
     )
-    if grown is not None and grown.size > 10 * REAL_TERMS:
-        explanation += f" {describe(grown)}"
-    explanation += f" {_HINT}"
+    parts = [stopped, describe(grown)] if grown is not None and grown.size > 10 * REAL_TERMS else [stopped]
+    explanation = Joined(" ", (*parts, _HINT))
     exercises = load_exercises(settings.scenes_dir, settings.reference_dir)
     chosen = select(exercises, list(job.exercises) or None)
     return Report.failed(
-        [
-            e.ungraded("The shader does not compile; nothing was graded.", STATUS_COMPILE_ERROR)
-            for e in chosen
-        ],
+        [e.ungraded(NOT_COMPILED, STATUS_COMPILE_ERROR) for e in chosen],
         STATUS_COMPILE_ERROR,
         compile=CompileResult(ok=False, explanation=explanation),
         seed=settings.seed if job.seed is None else job.seed,

@@ -17,13 +17,15 @@ from grader.grading.exercises import Exercise
 from grader.grading.judge import MISTAKE_TITLES
 from grader.grading.reference import ReferenceSide
 from grader.grading.scoring import exercise_result
+from grader.i18n import N_, Joined, Message
 from grader.oracle import undefined_causes
 from grader.report.records import ExerciseResult, Finding, MistakeMatch
 
 # A student's draw this much slower than the reference's (and at least SLOW_CAPTURE_S) is a loop.
 SLOW_FACTOR = 30.0
 SLOW_CAPTURE_S = 0.02
-OVERFLOW = "a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized"
+OVERFLOW = N_("a value overflowed to Inf, e.g. pow() of a base above 1 because a vector was not normalized")
+THE_OBJECT = {"floor": N_("the floor"), "wall": N_("the wall")}
 JUDGED_KINDS = ("floor_wall_material", "keys", "light_uniforms")
 
 
@@ -62,8 +64,8 @@ def explained(
     if len(described) == 1:
         title, message = described[0][1], described[0][2]
     else:
-        title = "Two mistakes: " + "; ".join(d[1] for d in described)
-        message = " ".join(d[2] for d in described)
+        title = Message("Two mistakes: {titles}", titles=Joined("; ", (d[1] for d in described)))
+        message = Joined(" ", (d[2] for d in described))
     priced = all(t.knob.priced for t in explanation.turned)
     owners: dict[str, tuple[str, str, str]] = {}
     for turned, (knob_id, knob_title, knob_message) in zip(explanation.turned, described, strict=True):
@@ -85,7 +87,11 @@ def explained(
             details = {**check.details, "mistake": knob_id}
             checks.append(
                 replace(
-                    check, score=0.0, passed=False, message=f"{knob_title}. {knob_message}", details=details
+                    check,
+                    score=0.0,
+                    passed=False,
+                    message=Joined(". ", (knob_title, knob_message)),
+                    details=details,
                 )
             )
         elif not check.passed:
@@ -121,8 +127,11 @@ def unexplained_findings(exercise: Exercise, run: StudentRun, result: ExerciseRe
     return [
         Finding(
             "unexplained",
-            f"Exercise {exercise.number}: no known mistake, alone or with one other, reproduces what "
-            "the shader computes; the failing checks show where it differs from the reference.",
+            Message(
+                "Exercise {number}: no known mistake, alone or with one other, reproduces what the "
+                "shader computes; the failing checks show where it differs from the reference.",
+                number=exercise.number,
+            ),
             exercise.number,
         )
     ]
@@ -133,9 +142,11 @@ def nan_mistake(run: StudentRun) -> MistakeMatch | None:
         return None
     return MistakeMatch(
         "nan_output",
-        "The shader writes NaN or Inf",
-        "Some vertices get NaN or Inf (see the findings): an undefined operation such as "
-        "pow() of a negative base or normalize() of a zero vector.",
+        N_("The shader writes NaN or Inf"),
+        N_(
+            "Some vertices get NaN or Inf (see the findings): an undefined operation such as "
+            "pow() of a negative base or normalize() of a zero vector."
+        ),
         1.0,
     )
 
@@ -147,10 +158,13 @@ def loop_mistake(ref: ReferenceSide, run: StudentRun) -> MistakeMatch | None:
     fastest = run.captures.fastest_figure_s
     return MistakeMatch(
         "endless_loop",
-        "The shader runs a very long loop",
-        f"Drawing Patricio took at least {fastest * 1000:.0f} ms, "
-        f"{fastest / ref.fastest_figure_s:.0f}x the reference's: "
-        "a loop that never ends (the driver cuts it short) or runs far too many times.",
+        N_("The shader runs a very long loop"),
+        Message(
+            "Drawing Patricio took at least {ms:.0f} ms, {times:.0f}x the reference's: a loop that "
+            "never ends (the driver cuts it short) or runs far too many times.",
+            ms=fastest * 1000,
+            times=fastest / ref.fastest_figure_s,
+        ),
         1.0,
     )
 
@@ -192,21 +206,29 @@ def non_finite_findings(ref: ReferenceSide, exercise: Exercise, run: StudentRun)
         if bad_count > most:
             most, example = bad_count, label
     why = (
-        f" Likely cause: {max(causes, key=lambda c: causes[c])}."
+        Message("Likely cause: {cause}.", cause=max(causes, key=lambda c: causes[c]))
         if causes
-        else " GLSL leaves pow(x, y) undefined for x < 0 and for x = 0 with y <= 0, "
-        "normalize() of a zero vector and inverse() of a singular matrix."
+        else N_(
+            "GLSL leaves pow(x, y) undefined for x < 0 and for x = 0 with y <= 0, "
+            "normalize() of a zero vector and inverse() of a singular matrix."
+        )
     )
-    message = (
-        f"Exercise {exercise.number}: the shader writes NaN or Inf in {len(run.non_finite)} "
-        f"draws (up to {most} vertices, in {example}), on {', '.join(sorted(places))}.{why}"
+    message = Message(
+        "Exercise {number}: the shader writes NaN or Inf in {draws} draws (up to {most} vertices, in "
+        "{example}), on {places}. {why}",
+        number=exercise.number,
+        draws=len(run.non_finite),
+        most=most,
+        example=example,
+        places=Joined(", ", sorted(places)),
+        why=why,
     )
     return [Finding("non_finite", message, exercise.number)]
 
 
 def _places(ref: ReferenceSide, obj: str, bad: np.ndarray) -> set[str]:
     if obj != "figure":
-        return {f"the {obj}"}
+        return {THE_OBJECT.get(obj) or f"the {obj}"}
     figure = ref.scene.figure
     index = figure.material_index[ref.scene.samples(obj).rows[bad]]
-    return {f"Patricio's {figure.materials[i].name}" for i in set(index.tolist())}
+    return {Message("Patricio's {material}", material=figure.materials[i].name) for i in set(index.tolist())}

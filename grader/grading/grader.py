@@ -18,10 +18,11 @@ from grader.engine.host import LightSpace, LightUniforms, find_light_uniforms
 from grader.engine.protocol import CompiledProgram, Engine, ShaderBuildError
 from grader.engine.roles import ROLE_WORDS, space_hint
 from grader.engine.scene import HostState, Scene
-from grader.errors import GradingTimeout
+from grader.errors import GradingTimeout, said
 from grader.grading.capture import Captures, StudentRun
 from grader.grading.checks import run_checks
 from grader.grading.compile import (
+    NOT_COMPILED,
     bounded_compile,
     check_expansion,
     explain_build_error,
@@ -34,6 +35,7 @@ from grader.grading.job import grading_key
 from grader.grading.mistakes import Mistake, load_mistakes
 from grader.grading.reference import LRU, ReferenceSide
 from grader.grading.scoring import exercise_result, total
+from grader.i18n import N_, Message
 from grader.oracle import Lighting
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
@@ -48,7 +50,7 @@ from grader.settings import Settings
 from grader.submission.source import Source
 from grader.submission.widget import Widget
 
-VERTEX_ID_DEPENDENT = (
+VERTEX_ID_DEPENDENT = N_(
     "The shader reads gl_VertexID and gives the copies of one vertex (a corner shared by several "
     "triangles) different colours or positions: lighting depends on a vertex's attributes, not "
     "on its index. It was graded on each vertex's first copy."
@@ -146,10 +148,7 @@ class Grader:
                 program = self.gl.compile(source.text)
         except ShaderBuildError as error:
             return Report.failed(
-                [
-                    e.ungraded("The shader does not compile; nothing was graded.", STATUS_COMPILE_ERROR)
-                    for e in chosen
-                ],
+                [e.ungraded(NOT_COMPILED, STATUS_COMPILE_ERROR) for e in chosen],
                 STATUS_COMPILE_ERROR,
                 compile=explain_build_error(source.text, error),
                 seed=seed,
@@ -197,7 +196,10 @@ class Grader:
         pictures: dict[str, Any] = {}
         lights = find_light_uniforms(program.interface, self.scene, widget.uniform_names)
         findings = interface_findings(program.interface, self.scene.names, set_uniforms(program, lights))
-        captures.uniforms = {name: f"{ROLE_WORDS[role]} ({why})" for name, role, why in lights.roles}
+        captures.uniforms = {
+            name: Message("{role} ({why})", role=ROLE_WORDS[role], why=why)
+            for name, role, why in lights.roles
+        }
         captures.light_space = _stated_space(lights, widget, program.source)
         try:
             # Exercise 5, where the program sets the light, decides the light's space first.
@@ -215,9 +217,10 @@ class Grader:
             results.sort(key=lambda r: order.index(r.exercise))
         except GradingTimeout as stop:
             limit = self.settings.time_limit_s
-            message = str(stop) or (
-                f"Grading stopped at the time limit ({limit:g} s). The shader is far too slow "
-                "per vertex: look for a loop that never ends or runs very many times."
+            message = said(stop) or Message(
+                "Grading stopped at the time limit ({limit:g} s). The shader is far too slow "
+                "per vertex: look for a loop that never ends or runs very many times.",
+                limit=limit,
             )
             graded = {r.exercise: r for r in results}
             results = [graded.get(e.number) or e.ungraded(message, STATUS_TIMEOUT) for e in chosen]
@@ -258,8 +261,12 @@ class Grader:
         result, run = best
         if lights.position is not None:
             if captures.light_space is None:
-                captures.light_space = (run.space, f"detected from exercise {exercise.number}'s outputs")
-            result.light_position_space = "{} ({})".format(*captures.light_space)
+                captures.light_space = (
+                    run.space,
+                    Message("detected from exercise {number}'s outputs", number=exercise.number),
+                )
+            space, why = captures.light_space
+            result.light_position_space = Message("{space} ({why})", space=space, why=why)
         if result.score < result.max_score:
             started = time.perf_counter()
             result = diagnose(self.reference, exercise, run, result, states, deadline)
@@ -273,5 +280,5 @@ def _stated_space(lights: LightUniforms, widget: Widget, source: str) -> tuple[L
     if lights.position is None:
         return None
     if widget.light_position_space is not None:
-        return widget.light_position_space, "stated in the widget values"  # type: ignore[return-value]
+        return widget.light_position_space, N_("stated in the widget values")  # type: ignore[return-value]
     return space_hint(source, lights.position)  # type: ignore[return-value]

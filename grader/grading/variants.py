@@ -17,6 +17,7 @@ import numpy as np
 from grader.engine.model import Material
 from grader.engine.scene import HostState, Scene, Vec3
 from grader.grading.exercises import Exercise
+from grader.i18n import Message, Point
 
 
 def _rng(seed: int, spec: dict[str, Any]) -> np.random.Generator:
@@ -137,6 +138,11 @@ def _key_presses(
         position = position + np.array(moves[key])
         if count % every == 0:
             light = tuple(float(np.float32(c)) for c in position)
-            where = ", ".join(f"{c:.2f}" for c in light)
-            starts.append((f"{name}: after {count} presses, light at ({where})", {"light_position": light}))
+            label = Message(
+                "{variant}: after {count} presses, light at {light:.2f}",
+                variant=name,
+                count=count,
+                light=Point(light),
+            )
+            starts.append((label, {"light_position": light}))
     return starts

@@ -13,6 +13,7 @@ from typing import Any
 from grader.grading.compile import stopped_report
 from grader.grading.exercises import load_exercises, select
 from grader.grading.job import GradeJob
+from grader.i18n import Message
 from grader.report.records import STATUS_ERROR, STATUS_TIMEOUT, Finding, Report
 from grader.settings import Settings
 from grader.submission.widget import parse_widget
@@ -73,12 +74,15 @@ def failure_report(settings: Settings, job: GradeJob, status: str, message: str)
 def grader_fault(settings: Settings, job: GradeJob, exc: BaseException) -> Report:
     """The answer for a job the grader itself failed on (a bug, not the student's doing)."""
     logger.error("the grader failed on %s", job.source.name, exc_info=exc)  # the worker's traceback too
+    error = f"{type(exc).__name__}: {exc}"
     return failure_report(
         settings,
         job,
         STATUS_ERROR,
-        f"The grader failed on this submission ({type(exc).__name__}: {exc}). It was not "
-        "graded; please report this.",
+        Message(
+            "The grader failed on this submission ({error}). It was not graded; please report this.",
+            error=error,
+        ),
     )
 
 
@@ -88,8 +92,11 @@ def killed_report(settings: Settings, job: GradeJob) -> Report:
         settings,
         job,
         STATUS_TIMEOUT,
-        f"Grading stopped at the time limit ({settings.time_limit_s:g} s): a draw never finished. "
-        "Look for a loop that never ends.",
+        Message(
+            "Grading stopped at the time limit ({limit:g} s): a draw never finished. "
+            "Look for a loop that never ends.",
+            limit=settings.time_limit_s,
+        ),
     )
 
 
@@ -102,6 +109,9 @@ def died_report(settings: Settings, job: GradeJob, exitcode: int | None) -> Repo
         settings,
         job,
         STATUS_ERROR,
-        f"The grading worker died (exit code {exitcode}) while running this shader, e.g. the "
-        "driver crashed or memory ran out. The shader was not graded.",
+        Message(
+            "The grading worker died (exit code {code}) while running this shader, e.g. the "
+            "driver crashed or memory ran out. The shader was not graded.",
+            code=str(exitcode),
+        ),
     )

@@ -26,8 +26,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from grader.errors import InvalidSetting, UsageError
+from grader.errors import InvalidSetting, UsageError, said
 from grader.grading.pool import WorkerPool
+from grader.i18n import DEFAULT_LANGUAGE, LANGUAGES, translator
 from grader.report.formats import GRADESCOPE_VISIBILITY, gradescope_failure, to_gradescope
 from grader.report.records import SubmissionReport, format_points
 from grader.report.text import submission_text
@@ -71,7 +72,7 @@ set -euo pipefail
 root="${{GRADER_AUTOGRADER_ROOT:-/autograder}}"
 source="$root/source"
 python="${{GRADER_PYTHON:-$source/.venv/bin/python}}"
-{seed}cd "$source"
+{seed}{lang}cd "$source"
 PYTHONPATH="$source" exec "$python" -m grader.platforms.gradescope "$root" --visibility {visibility}
 """
 
@@ -98,18 +99,27 @@ def _add(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = Fa
 
 
 def build_gradescope_bundle(
-    out: Path, *, seed: int | None = None, visibility: str = "visible", project: Path = PROJECT_ROOT
+    out: Path,
+    *,
+    seed: int | None = None,
+    visibility: str = "visible",
+    lang: str | None = None,
+    project: Path = PROJECT_ROOT,
 ) -> list[str]:
     """Writes the autograder zip to `out`; returns the names in it. `seed` fixes the course's
-    seed of the variants in run_autograder. The same inputs give the same bytes."""
+    seed of the variants in run_autograder, `lang` the language of the feedback (GRADER_LANG).
+    The same inputs give the same bytes."""
     if visibility not in GRADESCOPE_VISIBILITY:
         raise UsageError(f"visibility must be one of {', '.join(GRADESCOPE_VISIBILITY)}")
+    if lang is not None and lang not in LANGUAGES:
+        raise UsageError(f"--lang must be {', '.join(LANGUAGES[:-1])} or {LANGUAGES[-1]}, got {lang!r}")
     seed_line = f'export GRADER_SEED="${{GRADER_SEED:-{int(seed)}}}"\n' if seed is not None else ""
+    lang_line = f'export GRADER_LANG="${{GRADER_LANG:-{lang}}}"\n' if lang is not None else ""
     out.parent.mkdir(parents=True, exist_ok=True)
     names = ["setup.sh", "run_autograder"]
     with zipfile.ZipFile(out, "w") as archive:
         _add(archive, "setup.sh", SETUP_SH.encode(), executable=True)
-        run = RUN_AUTOGRADER.format(seed=seed_line, visibility=visibility)
+        run = RUN_AUTOGRADER.format(seed=seed_line, lang=lang_line, visibility=visibility)
         _add(archive, "run_autograder", run.encode(), executable=True)
         for path, name in _project_files(project):
             _add(archive, name, path.read_bytes(), executable=name.endswith(".sh"))
@@ -130,11 +140,15 @@ def run_autograder(
         handed_in = HandIn.from_path(root / "submission", settings.max_source_bytes)
         with WorkerPool(settings, jobs=1, warm=False) as pool:
             result = grade_submission(handed_in, pool)
-        data = to_gradescope(result, visibility=visibility) if result.gradable else _not_graded(result)
+        if result.gradable:
+            data = to_gradescope(result, visibility=visibility, lang=settings.lang)
+        else:
+            data = _not_graded(result, settings.lang)
     except InvalidSetting as exc:  # the teacher's set-up, not the student's doing
         data = _failed(f"The autograder is not set up right ({exc}); tell your teacher.")
     except UsageError as exc:
-        data = gradescope_failure(f"Nothing was graded: {exc}.")
+        tr = translator(settings.lang if settings else DEFAULT_LANGUAGE)
+        data = gradescope_failure(tr.say("Nothing was graded: {why}.", why=said(exc)))
     except Exception as exc:  # a fault of the grader's own: logged, and no grade
         logger.error("the autograder failed", exc_info=exc)
         data = _failed(f"The autograder failed ({type(exc).__name__}: {exc}); tell your teacher.")
@@ -148,10 +162,12 @@ def _failed(message: str, seconds: float = 0.0) -> dict[str, Any]:
     return {"execution_time": round(seconds, 3), "output": message, "visibility": "visible", "tests": []}
 
 
-def _not_graded(result: SubmissionReport) -> dict[str, Any]:
+def _not_graded(result: SubmissionReport, lang: str) -> dict[str, Any]:
     """Results for a submission the grader itself failed on."""
-    message = "The autograder failed on this submission; it was not graded. Tell your teacher.\n\n"
-    return _failed(message + submission_text(result), result.seconds)
+    message = translator(lang).gettext(
+        "The autograder failed on this submission; it was not graded. Tell your teacher."
+    )
+    return _failed(f"{message}\n\n{submission_text(result, lang=lang)}", result.seconds)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -9,6 +9,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from grader.i18n import N_, Joined, Message, translator
+from grader.report.localize import localized
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
     STATUS_ERROR,
@@ -68,20 +70,23 @@ def student_result(student: str, result: SubmissionReport, exercises: Sequence[i
         max_score += report.max_score
         statuses.append(report.status)
         if report.status != STATUS_GRADED:
-            notes.append(f"{shader.name}: {_status_words(report)}")
+            notes.append(Message("{file}: {status}", file=shader.name, status=_status_words(report)))
         files.append(
             {"file": shader.name, "exercises": list(shader.exercises), "report": report.to_dict(timing=False)}
         )
     status = max(statuses, key=_STATUS_ORDER.index) if statuses else STATUS_INVALID
     total = round(sum(s for s in scores.values() if s is not None), 2)
-    return StudentResult(student, scores, total, max_score, status, "; ".join(notes), files)
+    return StudentResult(student, scores, total, max_score, status, Joined("; ", notes), files)
 
 
 def _status_words(report: Report) -> str:
     if report.status == STATUS_COMPILE_ERROR:
         first = report.compile.errors[0] if report.compile.errors else None
-        where = f" (line {first['line']}: {first['message']})" if first and first.get("line") else ""
-        return f"does not compile{where}"
+        if first and first.get("line"):
+            return Message(
+                "does not compile (line {line}: {message})", line=str(first["line"]), message=first["message"]
+            )
+        return N_("does not compile")
     if report.findings:
         return report.findings[-1].message
     return report.status
@@ -91,16 +96,18 @@ def csv_columns(exercises: Iterable[int]) -> list[str]:
     return ["student", *(f"ex{n}" for n in exercises), "total", "status", "message"]
 
 
-def results_csv(results: Sequence[StudentResult], exercises: Sequence[int]) -> str:
+def results_csv(results: Sequence[StudentResult], exercises: Sequence[int], *, lang: str = "en") -> str:
     """One row per student: a score per exercise (empty where nothing was handed in), the
-    total, and the status with the reason when something could not be graded."""
+    total, and the status with the reason when something could not be graded (in `lang`; the
+    numbers as a spreadsheet reads them, whatever the language)."""
+    tr = translator(lang)
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(csv_columns(exercises))
     for row in results:
         scores = ["" if row.scores.get(n) is None else format_points(row.scores[n] or 0.0) for n in exercises]
         writer.writerow(
-            [_text(row.student), *scores, format_points(row.total), row.status, _text(row.message)]
+            [_text(row.student), *scores, format_points(row.total), row.status, _text(tr.text(row.message))]
         )
     return out.getvalue()
 
@@ -111,5 +118,7 @@ def _text(cell: str) -> str:
     return f"'{cell}" if cell[:1] in ("=", "+", "-", "@", "\t", "\r") else cell
 
 
-def results_json(results: Sequence[StudentResult]) -> str:
-    return json.dumps([r.to_dict() for r in results], indent=2)
+def results_json(results: Sequence[StudentResult], *, lang: str = "en") -> str:
+    """Every student's row and reports, the text in `lang`, the ids as they are."""
+    tr = translator(lang)
+    return json.dumps([localized(r, tr).to_dict() for r in results], indent=2)

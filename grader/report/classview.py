@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from grader.i18n import N_
 from grader.report.classes import StudentResult
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
@@ -19,12 +20,13 @@ from grader.report.records import (
     STATUS_INVALID,
     STATUS_TIMEOUT,
 )
+from grader.report.text import compile_error
 
 ATTENTION = {
-    STATUS_COMPILE_ERROR: "Did not compile",
-    STATUS_TIMEOUT: "Ran out of time (a loop that never ends, or runs very many times)",
-    STATUS_ERROR: "Not graded: the grader itself failed (grade them again)",
-    STATUS_INVALID: "No shader to grade",
+    STATUS_COMPILE_ERROR: N_("Did not compile"),
+    STATUS_TIMEOUT: N_("Ran out of time (a loop that never ends, or runs very many times)"),
+    STATUS_ERROR: N_("Not graded: the grader itself failed (grade them again)"),
+    STATUS_INVALID: N_("No shader to grade"),
 }
 """The kinds of student who need attention, as the page heads them, in the page's order."""
 
@@ -194,7 +196,7 @@ def _attention(rows: Sequence[StudentResult]) -> dict[str, tuple[Flag, ...]]:
     flags: dict[str, list[Flag]] = {kind: [] for kind in ATTENTION}
     for index, row in enumerate(rows):
         if row.status == STATUS_INVALID:  # no file could be graded
-            flags[STATUS_INVALID].append(Flag(index, "", row.message or "nothing handed in"))
+            flags[STATUS_INVALID].append(Flag(index, "", row.message or N_("nothing handed in")))
         for graded in row.files:
             report = graded["report"]
             if report["status"] in flags and report["status"] != STATUS_INVALID:
@@ -208,8 +210,8 @@ def _why(report: Mapping[str, Any]) -> str:
         compile = report["compile"]
         if compile["errors"]:
             first = compile["errors"][0]
-            return f"line {first['line']}: {first['message']}" if first.get("line") else first["message"]
-        return compile["explanation"] or (compile["log"].splitlines() or ["does not compile"])[0]
+            return compile_error(first)
+        return compile["explanation"] or (compile["log"].splitlines() or [N_("does not compile")])[0]
     findings = report.get("findings") or []
     return findings[-1]["message"] if findings else report["status"]
 

@@ -25,7 +25,9 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from grader.i18n import ENGLISH, N_, Translator, translator
 from grader.report.images import to_png
+from grader.report.localize import localized
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
     STATUS_GRADED,
@@ -35,7 +37,7 @@ from grader.report.records import (
     SubmissionReport,
     format_points,
 )
-from grader.report.text import submission_text
+from grader.report.text import compile_error, points_of, submission_text
 
 FORMATS = ("text", "json", "gradescope", "prairielearn")
 PRAIRIELEARN_MAX_BYTES = 1_000_000
@@ -57,20 +59,19 @@ def _checks(result: SubmissionReport) -> Iterator[tuple[str, Report, ExerciseRes
                 yield shader.name, shader.report, exercise, k, check
 
 
-def _exercise_label(result: SubmissionReport, name: str, exercise: ExerciseResult) -> str:
-    label = f"Exercise {exercise.exercise}"
+def _exercise_label(result: SubmissionReport, name: str, exercise: ExerciseResult, tr: Translator) -> str:
+    label = tr.say("Exercise {number}", number=exercise.exercise)
     return f"{label} ({name})" if name and len(result.shaders) > 1 else label
 
 
-def _not_run(report: Report) -> str:
+def _not_run(report: Report, tr: Translator = ENGLISH) -> str:
     """Why a check was not run, with the compile log where there is one."""
     if report.status == STATUS_COMPILE_ERROR and not report.compile.ok:
-        lines = ["The shader does not compile or link."]
+        lines = [tr.gettext("The shader does not compile or link.")]
         if report.compile.explanation:
             lines.append(report.compile.explanation)
         for error in report.compile.errors:
-            where = f"line {error['line']}: " if error.get("line") else ""
-            lines.append(f"{where}{error['message']}")
+            lines.append(compile_error(error, tr))
             if error.get("text"):
                 lines.append(f"    {error['text']}")
         if (
@@ -83,16 +84,19 @@ def _not_run(report: Report) -> str:
     return ""
 
 
-def check_feedback(report: Report, exercise: ExerciseResult, check: CheckResult) -> str:
-    """What a student reads for one check: the feedback, the likely mistake, or the compile log."""
+def check_feedback(
+    report: Report, exercise: ExerciseResult, check: CheckResult, tr: Translator = ENGLISH
+) -> str:
+    """What a student reads for one check: the feedback, the likely mistake, or the compile log
+    (of a report in the language of `tr` already)."""
     if exercise.status != STATUS_GRADED:
-        return _not_run(report) or check.message
+        return _not_run(report, tr) or check.message
     if check.passed:
-        return "Passed."
+        return tr.gettext("Passed.")
     lines = [check.message]
     if exercise.mistake is not None and not exercise.mistake.owns(check):
         titles = {c.name: c.title for c in exercise.checks}
-        lines.append(f"{exercise.mistake.headline(titles)} {exercise.mistake.message}")
+        lines.append(f"{exercise.mistake.headline(titles, tr)} {exercise.mistake.message}")
     return "\n".join(line for line in lines if line)
 
 
@@ -103,21 +107,23 @@ def _findings(report: Report) -> list[str]:
 # ---- Gradescope ----------------------------------------------------------------------------
 
 
-def to_gradescope(result: Graded, *, visibility: str = "visible") -> dict[str, Any]:
+def to_gradescope(result: Graded, *, visibility: str = "visible", lang: str = "en") -> dict[str, Any]:
     """Gradescope's results.json: one test per check, the whole text report as the output."""
     if visibility not in GRADESCOPE_VISIBILITY:
         raise ValueError(f"visibility must be one of {', '.join(GRADESCOPE_VISIBILITY)}")
+    tr = translator(lang)
     result = _submission(result)
+    said = localized(result, tr)
     tests = []
-    for name, report, exercise, k, check in _checks(result):
+    for name, report, exercise, k, check in _checks(said):
         tests.append(
             {
-                "name": f"{_exercise_label(result, name, exercise)}: {check.title}",
+                "name": f"{_exercise_label(said, name, exercise, tr)}: {check.title}",
                 "number": f"{exercise.exercise}.{k}",
                 "score": check.score,
                 "max_score": check.max_score,
                 "status": "passed" if check.passed else "failed",
-                "output": check_feedback(report, exercise, check),
+                "output": check_feedback(report, exercise, check, tr),
                 "tags": [f"exercise {exercise.exercise}", check.name],
                 "visibility": visibility,
             }
@@ -125,7 +131,7 @@ def to_gradescope(result: Graded, *, visibility: str = "visible") -> dict[str, A
     return {
         "score": result.score,
         "execution_time": round(result.seconds, 3),
-        "output": submission_text(result),
+        "output": submission_text(result, lang=lang),
         "output_format": "text",
         "test_output_format": "text",
         "visibility": visibility,
@@ -155,10 +161,10 @@ def _shrink(pixels: np.ndarray, factor: int) -> np.ndarray:
 
 
 _PICTURE = re.compile(r"^(?:(?P<prefix>.+)_)?ex(?P<n>\d+)_(?P<kind>student|reference|difference)$")
-_PICTURE_LABEL = {"student": "your render", "reference": "reference", "difference": "difference"}
+_PICTURE_LABEL = {"student": N_("your render"), "reference": N_("reference"), "difference": N_("difference")}
 
 
-def _pictures(result: SubmissionReport) -> list[tuple[str, np.ndarray]]:
+def _pictures(result: SubmissionReport, tr: Translator) -> list[tuple[str, np.ndarray]]:
     """(label, pixels), the exercises that lost points first, so that they are the last dropped."""
     lost = {e.exercise for s in result.shaders for e in s.report.exercises if e.score < e.max_score}
     order = {"student": 0, "reference": 1, "difference": 2}
@@ -169,7 +175,9 @@ def _pictures(result: SubmissionReport) -> list[tuple[str, np.ndarray]]:
             continue
         n = int(match["n"])
         prefix = f"{match['prefix']}: " if match["prefix"] else ""
-        label = f"{prefix}Exercise {n}: {_PICTURE_LABEL[match['kind']]}"
+        label = prefix + tr.say(
+            "Exercise {number}: {title}", number=n, title=tr.gettext(_PICTURE_LABEL[match["kind"]])
+        )
         found.append(((n not in lost, n, order[match["kind"]], key), label, pixels))
     return [(label, pixels) for _, label, pixels in sorted(found, key=lambda f: f[0])]
 
@@ -178,53 +186,54 @@ def _size(data: dict[str, Any]) -> int:
     return len(json.dumps(data).encode("utf-8"))
 
 
-def to_prairielearn(result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES) -> dict[str, Any]:
+def to_prairielearn(
+    result: Graded, *, max_bytes: int = PRAIRIELEARN_MAX_BYTES, lang: str = "en"
+) -> dict[str, Any]:
     """PrairieLearn's external-grader results. The pictures are downscaled, then dropped (those
     of exercises with full marks first), until the file fits in `max_bytes`."""
+    tr = translator(lang)
     result = _submission(result)
+    said = localized(result, tr)
     tests = []
-    for name, report, exercise, _, check in _checks(result):
+    for name, report, exercise, _, check in _checks(said):
         tests.append(
             {
-                "name": f"{_exercise_label(result, name, exercise)}: {check.title}",
+                "name": f"{_exercise_label(said, name, exercise, tr)}: {check.title}",
                 "description": exercise.title,
                 "points": check.score,
                 "max_points": check.max_score,
-                "message": check_feedback(report, exercise, check),
+                "message": check_feedback(report, exercise, check, tr),
                 "output": "",
             }
         )
     score = result.score / result.max_score if result.max_score else 0.0
-    summary = [f"{format_points(result.score)} / {format_points(result.max_score)} points"]
-    summary.extend(result.problems)
+    summary = [points_of(tr, result.score, result.max_score)]
+    summary.extend(said.problems)
     format_errors = []
-    for shader in result.shaders:
+    for shader in said.shaders:
         summary.extend(_findings(shader.report))
         if not shader.report.compile.ok:
-            summary.append(f"{shader.name or 'The shader'}: {_not_run(shader.report)}")
-            format_errors.extend(_compile_errors(shader.name, shader.report))
+            summary.append(f"{shader.name or tr.gettext('The shader')}: {_not_run(shader.report, tr)}")
+            format_errors.extend(_compile_errors(shader.name, shader.report, tr))
     data: dict[str, Any] = {
         # A shader that does not compile is not graded, so the attempt is not used up (PL's way).
         "gradable": result.gradable and not format_errors,
         "score": min(1.0, max(0.0, round(score, 4))),
         "message": "\n".join(summary),
-        "output": submission_text(result),
+        "output": submission_text(result, lang=lang),
         "tests": tests,
         "images": [],
     }
     if format_errors:
         data["format_errors"] = format_errors
-    return _fit(data, _pictures(result), max_bytes)
+    return _fit(data, _pictures(result, tr), max_bytes)
 
 
-def _compile_errors(name: str, report: Report) -> list[str]:
+def _compile_errors(name: str, report: Report, tr: Translator) -> list[str]:
     """Each compiler message of a shader, with the student's line, as PrairieLearn lists them."""
     where = f"{name}: " if name else ""
-    errors = [
-        f"{where}line {e['line']}: {e['message']}" if e.get("line") else f"{where}{e['message']}"
-        for e in report.compile.errors
-    ]
-    return errors or [f"{where}{report.compile.explanation or 'the shader does not compile'}"]
+    errors = [f"{where}{compile_error(e, tr)}" for e in report.compile.errors]
+    return errors or [f"{where}{report.compile.explanation or tr.gettext('the shader does not compile')}"]
 
 
 def prairielearn_not_gradable(message: str) -> dict[str, Any]:
@@ -344,9 +353,10 @@ def _classname(name: str, exercise: int) -> str:
     return f"{stem}.exercise{exercise}" if stem else f"exercise{exercise}"
 
 
-def to_junit(result: Graded, *, name: str = "grader") -> str:
+def to_junit(result: Graded, *, name: str = "grader", lang: str = "en") -> str:
     """A testsuite per exercise (per shader and exercise), a testcase per check."""
-    result = _submission(result)
+    tr = translator(lang)
+    result = localized(_submission(result), tr)
     suites = []
     for shader in result.shaders:
         report = shader.report
@@ -357,15 +367,15 @@ def to_junit(result: Graded, *, name: str = "grader") -> str:
                 case = JUnitCase(
                     name=check.title,
                     classname=_classname(shader.name, exercise.exercise),
-                    output=f"{format_points(check.score)} / {format_points(check.max_score)} points",
+                    output=points_of(tr, check.score, check.max_score),
                 )
                 if exercise.status != STATUS_GRADED:
                     kind = exercise.status
-                    text = _not_run(report) or check.message
+                    text = _not_run(report, tr) or check.message
                     message = text.splitlines()[0] if text else exercise.status
                     case.error = (kind, message, report.compile.log or text)
                 elif not check.passed:
-                    case.failure = (check.message, check_feedback(report, exercise, check))
+                    case.failure = (check.message, check_feedback(report, exercise, check, tr))
                 cases.append(case)
             properties = {
                 "score": format_points(exercise.score),
@@ -375,9 +385,8 @@ def to_junit(result: Graded, *, name: str = "grader") -> str:
             if exercise.mistake is not None:
                 properties["likely_mistake"] = exercise.mistake.id
             label = f"{shader.name}: " if shader.name else ""
-            suites.append(
-                JUnitSuite(f"{label}Exercise {exercise.exercise}: {exercise.title}", cases, None, properties)
-            )
+            title = tr.say("Exercise {number}: {title}", number=exercise.exercise, title=exercise.title)
+            suites.append(JUnitSuite(f"{label}{title}", cases, None, properties))
     total = sum(s.report.timing.get("total", 0.0) for s in result.shaders)
     if suites and total:
         # The report times the whole grading, not each check: the time goes to the suites evenly.
@@ -389,15 +398,16 @@ def to_junit(result: Graded, *, name: str = "grader") -> str:
 # ---- one entry point for the command line ----------------------------------------------------
 
 
-def render(result: Graded, fmt: str) -> str:
-    """The report as the command line prints it in format `fmt` (one of FORMATS)."""
+def render(result: Graded, fmt: str, lang: str = "en") -> str:
+    """The report as the command line prints it in format `fmt` (one of FORMATS), in `lang`;
+    the JSON keeps its ids (check names, mistake ids, statuses) in every language."""
     result = _submission(result)
     if fmt == "text":
-        return submission_text(result)
+        return submission_text(result, lang=lang)
     if fmt == "json":
-        return result.to_json()
+        return localized(result, translator(lang)).to_json()
     if fmt == "gradescope":
-        return json.dumps(to_gradescope(result), indent=2)
+        return json.dumps(to_gradescope(result, lang=lang), indent=2)
     if fmt == "prairielearn":
-        return json.dumps(to_prairielearn(result))
+        return json.dumps(to_prairielearn(result, lang=lang))
     raise ValueError(f"unknown format {fmt!r}; the formats are {', '.join(FORMATS)}")

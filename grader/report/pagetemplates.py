@@ -35,7 +35,7 @@ CSS = (
 )
 
 _BASE = """<!doctype html>
-<html lang="en">
+<html lang="{{ lang }}">
 <head>
 <meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
@@ -64,37 +64,42 @@ _CLASS = (
 {% set statuses = view.statuses() %}
 <header>
 <h1>{{ heading }}</h1>
-<p class="summary"><strong id="count-students">{{ view.rows|length }}</strong> students, median total
+<p class="summary"><strong id="count-students">{{ view.rows|length }}</strong> {{
+_("students, median total") }}
 <strong id="median-total">{{ points(view.median_total) }}</strong> / {{ points(view.max_total) }}:
 {% for status, count in statuses.items() if count %}
-<span class="count"><strong id="count-{{ status }}">{{ count }}</strong> {{ count_words[status] }}</span>
+<span class="count"><strong id="count-{{ status }}">{{ count }}</strong> {{ _(count_words[status]) }}</span>
 {{- "," if not loop.last }}
 {% endfor %}
 </p>
 {% for fact in facts %}<p class="facts">{{ fact }}</p>
 {% endfor %}
-<p class="screen-only"><a href="#exercises">Exercises</a> · <a href="#mistakes">Common mistakes</a> ·
-<a href="#attention">Needs attention</a> · <a href="#copies">Copies</a> · <a href="#students">Students</a>
+<p class="screen-only"><a href="#exercises">{{ _("Exercises") }}</a> · <a href="#mistakes">{{
+_("Common mistakes") }}</a> ·
+<a href="#attention">{{ _("Needs attention") }}</a> · <a href="#copies">{{ _("Copies")
+}}</a> · <a href="#students">{{ _("Students") }}</a>
 {% if csv_url %} · <a href="{{ csv_url }}">results.csv</a>{% endif %}</p>
 </header>
 
 <section id="exercises">
-<h2>Exercises</h2>
+<h2>{{ _("Exercises") }}</h2>
 <div class="exercises">
 {% for e in view.exercises %}
 <figure class="exercise" id="ex{{ e.number }}">
 <figcaption><strong>{{ e.number }}. {{ e.title }}</strong><br>
-median <strong class="median-value">{{ points(e.median) }}</strong> / {{ points(e.max_score) }};
-{{ e.full_marks }} of {{ e.scores|length }} with full marks{% if e.not_graded %};
-{{ e.not_graded }} without a score{% endif %}</figcaption>
-{{ histogram(e.scores, e.max_score, e.median, "Exercise %d: scores of %d students, median %s"
-   % (e.number, e.scores|length, points(e.median))) }}
+{{ _("median") }} <strong class="median-value">{{ points(e.median) }}</strong> / {{ points(e.max_score) }};
+{{ say("{full} of {count} with full marks", full=e.full_marks, count=e.scores|length) }}{% if e.not_graded %};
+{{ say("{count} without a score", count=e.not_graded) }}{% endif %}</figcaption>
+{{ histogram(e.scores, e.max_score, e.median,
+   say("Exercise {number}: scores of {count} students, median {median}",
+       number=e.number, count=e.scores|length, median=points(e.median))) }}
 {% if e.checks %}
 <table class="checks">
-<tr><th>Check</th><th colspan="2">Passed</th></tr>
+<tr><th>{{ _("Check") }}</th><th colspan="2">{{ _("Passed") }}</th></tr>
 {% for c in e.checks %}
 <tr class="check"><td>{{ c.title }}</td>
-<td>{{ fraction_bar(c.passed, c.graded, "%s: %d of %d passed" % (c.title, c.passed, c.graded), 100) }}</td>
+<td>{{ fraction_bar(c.passed, c.graded, say("{check}: {passed} of {count} passed", check=c.title,
+   passed=c.passed, count=c.graded), 100) }}</td>
 <td class="num">{{ c.passed }} / {{ c.graded }}</td></tr>
 {% endfor %}
 </table>
@@ -105,67 +110,68 @@ median <strong class="median-value">{{ points(e.median) }}</strong> / {{ points(
 </section>
 
 <section id="mistakes">
-<h2>Common mistakes</h2>
+<h2>{{ _("Common mistakes") }}</h2>
 {% if view.mistakes %}
-<p>The mistakes the diagnosis named, most students first; a student counts once per mistake, on
-however many exercises it was named.</p>
+<p>{{ _("The mistakes the diagnosis named, most students first; a student counts once per "
+        "mistake, on however many exercises it was named.") }}</p>
 <table class="mistakes">
-<tr><th>Mistake, and one student's message</th><th>Exercises</th><th colspan="2">Students</th>
-<th>Who</th></tr>
+<tr><th>{{ _("Mistake, and one student's message") }}</th><th>{{ _("Exercises") }}</th>
+<th colspan="2">{{ _("Students") }}</th><th>{{ _("Who") }}</th></tr>
 {% for m in view.mistakes %}
 <tr class="named" id="mistake-{{ m.id }}"><td><strong>{{ m.title }}</strong><br>
 <span class="example">{{ m.message }}</span></td>
 <td>{{ exercises(m.exercises) }}</td>
 <td class="num count">{{ m.students|length }}</td>
 <td>{{ fraction_bar(m.students|length, view.rows|length,
-   "%d of %d students" % (m.students|length, view.rows|length), 80) }}</td>
+   say("{some} of {count} students", some=m.students|length, count=view.rows|length), 80) }}</td>
 <td>{% for i in m.students %}{{ name(i) }}{{ ", " if not loop.last }}{% endfor %}</td></tr>
 {% endfor %}
 </table>
 {% else %}
-<p>The diagnosis named no mistake.</p>
+<p>{{ _("The diagnosis named no mistake.") }}</p>
 {% endif %}
 </section>
 
 <section id="attention">
-<h2>Needs attention</h2>
+<h2>{{ _("Needs attention") }}</h2>
 {% for kind, flags in view.attention.items() %}
-<h3 id="attention-{{ kind }}">{{ attention_titles[kind] }}: {{ flags|length }}</h3>
+<h3 id="attention-{{ kind }}">{{ _(attention_titles[kind]) }}: {{ flags|length }}</h3>
 <ul class="flags">
 {% for f in flags %}
 <li>{{ name(f.student) }}{% if f.file %} — {{ f.file }}{% endif %}:
-<span class="detail">{{ f.detail }}</span></li>
+<span class="detail">{{ _(f.detail) }}</span></li>
 {% endfor %}
 </ul>
 {% else %}
-<p>Every student's shaders compiled and were graded in time.</p>
+<p>{{ _("Every student's shaders compiled and were graded in time.") }}</p>
 {% endfor %}
 </section>
 
 <section id="copies">
-<h2>Copies</h2>
+<h2>{{ _("Copies") }}</h2>
 {% if view.copies %}
 <p>{{ skeleton_note }}</p>
 <ul class="flags">
 {% for g in view.copies %}
-<li class="copy-group" id="copies-{{ g.name }}"><strong>Group {{ g.name }}</strong>
-({{ g.students|length }} students{% if g.file %}, {{ g.file }}{% endif %},
-{{ "the very same file" if g.exact else "the same without comments and whitespace" }}):
+<li class="copy-group" id="copies-{{ g.name }}"><strong>{{ say("Group {name}", name=g.name) }}</strong>
+({{ say("{count} students", count=g.students|length) }}{% if g.file %}, {{ g.file }}{% endif %},
+{{ _("the very same file") if g.exact else _("the same without comments and whitespace") }}):
 {% for i, file in g.members %}{{ name(i) }}
 {%- if not g.file %} <span class="note">({{ file }})</span>{% endif %}
 {{- ", " if not loop.last }} {% endfor %}</li>
 {% endfor %}
 </ul>
 {% else %}
-<p>No two students handed in the same shader (comments and whitespace aside).</p>
+<p>{{ _("No two students handed in the same shader (comments and whitespace aside).") }}</p>
 {% endif %}
 </section>
 
 <section id="students">
-<h2>Students</h2>
+<h2>{{ _("Students") }}</h2>
 <table class="students">
-<tr><th>Student</th>{% for e in view.exercises %}<th class="num">Ex {{ e.number }}</th>{% endfor %}
-<th class="num">Total</th><th>Status</th><th>Notes</th></tr>
+<tr><th>{{ _("Student") }}</th>{% for e in view.exercises %}<th class="num">{{
+say("Ex {number}", number=e.number) }}</th>{% endfor %}
+<th class="num">{{ _("Total") }}</th><th>{{ _("Status") }}</th><th>{{ _("Notes") }}</th></tr>
 {% for row in view.rows %}
 {% set i = loop.index0 %}
 <tr class="student">
@@ -174,9 +180,9 @@ however many exercises it was named.</p>
 <td class="num{{ ' none' if s is none else ' low' if s < e.max_score / 2 else '' }}">{{ points(s) }}</td>
 {% endfor %}
 <td class="num total">{{ points(row.total) }}</td>
-<td>{{ status_words.get(row.status, row.status) }}</td>
+<td>{{ _(status_words[row.status]) if row.status in status_words else row.status }}</td>
 <td>{% for g in view.copy_group_of(i) %}
-<a class="tag" href="#copies-{{ g.name }}">copies {{ g.name }}</a>
+<a class="tag" href="#copies-{{ g.name }}">{{ say("copies {name}", name=g.name) }}</a>
 {% endfor %}
 <span class="note">{{ row.message }}</span></td>
 </tr>
@@ -190,23 +196,24 @@ however many exercises it was named.</p>
 _STUDENT = """{% extends "base.html" %}
 {% block title %}{{ row.student }}: {{ points(row.total) }} / {{ points(row.max_score) }}{% endblock %}
 {% block body %}
-{% if back %}<p class="screen-only"><a href="{{ back }}">← the class</a></p>{% endif %}
+{% if back %}<p class="screen-only"><a href="{{ back }}">← {{ _("the class") }}</a></p>{% endif %}
 <h1>{{ row.student }}</h1>
-<p class="summary">Total <strong id="total-score">{{ points(row.total) }}</strong>
+<p class="summary">{{ _("Total") }} <strong id="total-score">{{ points(row.total) }}</strong>
 / {{ points(row.max_score) }}
-({{ status_words.get(row.status, row.status) }})
-{% for g in groups %}<span class="tag">copies {{ g }}</span> {% endfor %}</p>
+({{ _(status_words[row.status]) if row.status in status_words else row.status }})
+{% for g in groups %}<span class="tag">{{ say("copies {name}", name=g) }}</span> {% endfor %}</p>
 {% if row.message %}<p class="note" id="message">{{ row.message }}</p>{% endif %}
 {% for f in row.files %}
 {% set report = f.report %}
 {% set shown = pictures.get(f.file, {}) %}
 <section class="file">
-<h2>{{ f.file }} <small>(exercises {{ exercises(f.exercises) }})</small></h2>
+<h2>{{ f.file }} <small>({{ say("exercises {numbers}", numbers=exercises(f.exercises)) }})</small></h2>
 {% if not report.compile.ok %}
-<h3>It does not compile or link</h3>
+<h3>{{ _("It does not compile or link") }}</h3>
 {% if report.compile.explanation %}<p>{{ report.compile.explanation }}</p>{% endif %}
 <ul class="compile">{% for e in report.compile.errors %}
-<li>{% if e.line %}line {{ e.line }}: {% endif %}{{ e.message }}
+<li>{% if e.line %}{{ say("line {line}: {message}", line=e.line|string, message=e.message)
+}}{% else %}{{ e.message }}{% endif %}
 {% if e.text %}<pre>{{ e.text }}</pre>{% endif %}</li>
 {% endfor %}</ul>
 {% endif %}
@@ -215,13 +222,14 @@ _STUDENT = """{% extends "base.html" %}
 {% endif %}
 {% for ex in report.exercises %}
 {% set key = "ex" ~ ex.exercise %}
-<h3 id="{{ key }}">Exercise {{ ex.exercise }}: {{ ex.title }} —
+<h3 id="{{ key }}">{{ say("Exercise {number}: {title}", number=ex.exercise, title=ex.title) }} —
 <span id="{{ key }}-score">{{ points(ex.score) }}</span> / {{ points(ex.max_score) }}</h3>
 {% if ex.status == "graded" %}{# otherwise every check says the same: what the file's heading says #}
 <table>
-<tr><th></th><th>Check</th><th class="num">Points</th><th>What to fix</th></tr>
+<tr><th></th><th>{{ _("Check") }}</th><th class="num">{{ _("Points") }}</th><th>{{
+_("What to fix") }}</th></tr>
 {% for c in ex.checks %}
-<tr class="check"><td class="{{ 'ok' if c.passed else 'fail' }}">{{ "ok" if c.passed else "FAIL" }}</td>
+<tr class="check"><td class="{{ 'ok' if c.passed else 'fail' }}">{{ _("ok") if c.passed else _("FAIL") }}</td>
 <td>{{ c.title }}</td><td class="num">{{ points(c.score) }} / {{ points(c.max_score) }}</td>
 <td>{{ c.message }}</td></tr>
 {% endfor %}
@@ -232,8 +240,9 @@ _STUDENT = """{% extends "base.html" %}
 {% endif %}
 {% if shown.get(key ~ "_student") %}
 <div class="pictures">
-{% for kind, label in picture_kinds %}{% if shown.get(key ~ "_" ~ kind) %}
-<figure><img src="{{ shown[key ~ '_' ~ kind] }}" alt="{{ label }}, exercise {{ ex.exercise }}"
+{% for kind, word in picture_kinds %}{% set label = _(word) %}{% if shown.get(key ~ "_" ~ kind) %}
+<figure><img src="{{ shown[key ~ '_' ~ kind] }}" alt="{{
+say("{picture}, exercise {number}", picture=label, number=ex.exercise) }}"
 id="{{ key }}-{{ kind }}">
 <figcaption>{{ label }}</figcaption></figure>
 {% endif %}{% endfor %}
@@ -246,12 +255,13 @@ id="{{ key }}-{{ kind }}">
 """
 
 _PROGRESS = """{% extends "base.html" %}
-{% block title %}{{ heading }}: {{ done }} of {{ total }}{% endblock %}
+{% block title %}{{ heading }}: {{ say("{done} of {total}", done=done, total=total) }}{% endblock %}
 {% block body %}
 <h1>{{ heading }}</h1>
-<p class="summary" id="progress">{{ state }}: <strong>{{ done }}</strong> of {{ total }} students graded.
+<p class="summary" id="progress">{{ state }}: <strong>{{ done }}</strong> {{
+say("of {total} students graded.", total=total) }}
 {% if error %}<span class="fail">{{ error }}</span>
-{% else %}This page reloads itself every {{ refresh }} s.{% endif %}</p>
+{% else %}{{ say("This page reloads itself every {seconds} s.", seconds=refresh) }}{% endif %}</p>
 {% endblock %}
 """
 

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from grader.i18n import ENGLISH, N_, Translator
+
 STATUS_GRADED = "graded"
 STATUS_COMPILE_ERROR = "compile_error"
 STATUS_TIMEOUT = "timeout"
@@ -57,15 +59,18 @@ class MistakeMatch:
     fitted: dict[str, list[float]] = field(default_factory=dict)
     """Values fitted from the student's outputs, by mistake (where the light is, the exponent)."""
 
-    def headline(self, titles: dict[str, str]) -> str:
+    def headline(self, titles: dict[str, str], tr: Translator = ENGLISH) -> str:
         """The mistake as a report names it: with what it cost where the diagnosis priced it
-        (`titles`: the checks' titles by name)."""
+        (`titles`: the checks' titles by name), in the language of `tr` (the record's text is
+        translated already)."""
         if not self.costs:
-            return f"Likely mistake: {self.title}."
+            return tr.say("Likely mistake: {title}.", title=self.title)
         where = "; ".join(titles.get(name, name) for name in self.costs)
         cost = sum(self.costs.values())
-        points = f"{format_points(cost)} point{'' if cost == 1 else 's'}"
-        return f"Mistake: {self.title}. It costs {points} ({where})."
+        points = tr.say(N_("{points} point") if cost == 1 else N_("{points} points"), points=tr.points(cost))
+        return tr.say(
+            "Mistake: {title}. It costs {points} ({where}).", title=self.title, points=points, where=where
+        )
 
     def owns(self, check: CheckResult) -> bool:
         """Whether a check's message is this mistake's (it is the one the mistake cost)."""
@@ -153,14 +158,14 @@ class Report:
         return json.dumps(self.to_dict(timing=timing), indent=indent, sort_keys=False)
 
 
-def mistake_headline(exercise: ExerciseResult | dict[str, Any]) -> str:
+def mistake_headline(exercise: ExerciseResult | dict[str, Any], tr: Translator = ENGLISH) -> str:
     """An exercise's mistake as every report names it, from the record or from its JSON (what
-    the pages are given)."""
+    the pages are given), in the language of `tr`."""
     if isinstance(exercise, dict):
         titles = {c["name"]: c["title"] for c in exercise["checks"]}
-        return MistakeMatch(**exercise["mistake"]).headline(titles)
+        return MistakeMatch(**exercise["mistake"]).headline(titles, tr)
     assert exercise.mistake is not None
-    return exercise.mistake.headline({c.name: c.title for c in exercise.checks})
+    return exercise.mistake.headline({c.name: c.title for c in exercise.checks}, tr)
 
 
 def format_points(x: float) -> str:

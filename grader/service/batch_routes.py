@@ -20,6 +20,7 @@ from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from grader.batch import StudentWork, prepare_work
+from grader.i18n import Message, translator
 from grader.jobs.store import DONE, FAILED, JobStatus, JobStore
 from grader.report.classes import StudentResult, results_csv
 from grader.report.classpage import (
@@ -31,11 +32,13 @@ from grader.report.classpage import (
 )
 from grader.report.classview import class_view, copies
 from grader.report.images import picture_urls
+from grader.report.localize import localized
 from grader.report.records import STATUS_GRADED
 from grader.service.errors import JobNotDone, JobNotFound, MissingField, UploadTooLarge
 from grader.service.forms import check_multipart, seed_of
 from grader.service.grading import plan_class_zip, queue_batch
 from grader.service.headers import POLICY
+from grader.service.language import page_language
 from grader.service.state import Client, Service, get_service
 
 _bearer = HTTPBearer(auto_error=False, description="The teachers' token (GRADER_TOKEN).")
@@ -194,15 +197,17 @@ def _page(html: str, status: int = 200) -> HTMLResponse:
 
 def _class_page(request: Request, service: Service, status: JobStatus) -> HTMLResponse:
     assert service.store is not None
-    heading = f"Batch job {status.id}"
+    lang = page_language(request, service.grading.lang)
+    tr = translator(lang)
+    heading = Message("Batch job {id}", id=status.id)
     if status.state != DONE:
         error = status.error or ("the job failed" if status.state == FAILED else "")
-        return _page(progress_page(heading, status.done, status.total, status.state, error))
-    results = service.store.results(status.id)
+        return _page(progress_page(heading, status.done, status.total, status.state, error, lang=lang))
+    results = localized(service.store.results(status.id), tr)
     works = service.store.works(status.id)
     view = class_view(
         results,
-        {n: service.table[n].title for n in status.exercises if n in service.table},
+        {n: tr.text(service.table[n].title) for n in status.exercises if n in service.table},
         {w.student: w.sources for w in works},
     )
     links = [
@@ -215,8 +220,9 @@ def _class_page(request: Request, service: Service, status: JobStatus) -> HTMLRe
         view,
         links.__getitem__,
         heading=heading,
-        facts=(f"Graded {finished}, with seed {seed}.",),
+        facts=(Message("Graded {time}, with seed {seed}.", time=finished, seed=str(seed)),),
         csv_url=str(request.url_for("batch_csv", job_id=status.id).path),
+        lang=lang,
     )
     return _page(page)
 
@@ -239,7 +245,8 @@ async def batch_student(
     groups = copies([w.student for w in works], {w.student: w.sources for w in works})
     mine = tuple(g.name for g in groups if number - 1 in g.students)
     back = str(request.url_for("batch_status", job_id=job_id).path)
-    return _page(student_page(row, pictures, back=back, groups=mine))
+    lang = page_language(request, service.grading.lang)
+    return _page(student_page(row, pictures, back=back, groups=mine, lang=lang))
 
 
 def _job_students(store: JobStore, job_id: str) -> tuple[list[StudentResult], list[StudentWork]]:

@@ -18,7 +18,9 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from grader.errors import InvalidClass, InvalidSubmission, InvalidWidget, UnknownExercise, UsageError
+from grader.errors import InvalidClass, InvalidSubmission, InvalidWidget, UnknownExercise, UsageError, said
+from grader.i18n import translator
+from grader.service.language import page_language
 
 if TYPE_CHECKING:
     from grader.service.state import Service
@@ -111,7 +113,7 @@ def _wants_html(request: Request) -> bool:
 
 async def _usage(request: Request, exc: Exception) -> Response:
     headers = exc.headers if isinstance(exc, RequestError) else {}
-    return _error_response(request, _status_of(exc), str(exc), headers)
+    return _error_response(request, _status_of(exc), said(exc), headers)
 
 
 async def _validation(request: Request, exc: Exception) -> Response:
@@ -184,12 +186,13 @@ async def _unexpected(request: Request, exc: Exception) -> Response:
 
 def _error_response(request: Request, status: int, message: str, headers: dict[str, str]) -> Response:
     """The error as `{"detail": message}`, or as the upload page showing it; on one line."""
-    message = _one_line(message)
-    if _wants_html(request):
+    if _wants_html(request):  # the upload page, in its language
         service: Service = request.app.state.service
-        page = service.render("form.html", error=message, exercises=service.listing)
+        lang = page_language(request, service.grading.lang)
+        error = _one_line(translator(lang).text(message))
+        page = service.render("form.html", lang, error=error, exercises=service.listing_in(lang))
         return HTMLResponse(page, status_code=status, headers=headers)
-    return JSONResponse({"detail": message}, status_code=status, headers=headers)
+    return JSONResponse({"detail": _one_line(message)}, status_code=status, headers=headers)
 
 
 def _one_line(message: str) -> str:

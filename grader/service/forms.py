@@ -13,6 +13,7 @@ from starlette.datastructures import FormData
 from starlette.datastructures import UploadFile as StarletteUpload
 
 from grader.errors import InvalidWidget, UnknownExercise
+from grader.i18n import N_, Message
 from grader.service.errors import MissingField, RequestError, UnsupportedMediaType, UploadTooLarge
 from grader.submission.widget import load_widget_text, parse_widget
 
@@ -61,10 +62,13 @@ async def read_upload(upload: StarletteUpload, limit: int) -> bytes:
     """An uploaded file's bytes; raises UploadTooLarge past `limit` without reading further."""
     data = await upload.read(limit + 1)
     if len(data) > limit:
-        name = upload.filename or "the file"
         raise UploadTooLarge(
-            f"{name} is larger than {limit // 1024} KB, the limit; a vertex shader is a few KB "
-            "(and a project's zip, without its build folder, a few hundred)"
+            Message(
+                "{name} is larger than {kb} KB, the limit; a vertex shader is a few KB "
+                "(and a project's zip, without its build folder, a few hundred)",
+                name=upload.filename or "the file",
+                kb=str(limit // 1024),
+            )
         )
     return data
 
@@ -95,9 +99,11 @@ async def page_shader(form: FormData, max_bytes: int, max_zip_bytes: int) -> tup
     if isinstance(pasted, str) and pasted.strip():
         data = pasted.encode("utf-8")
         if len(data) > max_bytes:
-            raise UploadTooLarge(f"the pasted shader is larger than {max_bytes // 1024} KB")
+            raise UploadTooLarge(
+                Message("the pasted shader is larger than {kb} KB", kb=str(max_bytes // 1024))
+            )
         return data, "pasted.vert"
-    raise MissingField("choose a .vert file or paste the shader's text")
+    raise MissingField(N_("choose a .vert file or paste the shader's text"))
 
 
 def page_exercises(form: FormData, known: list[int]) -> tuple[int, ...]:

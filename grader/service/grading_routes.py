@@ -12,10 +12,13 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
 from fastapi.responses import JSONResponse
 
+from grader.i18n import translator
 from grader.report.images import picture_urls
+from grader.report.localize import localized
 from grader.service.errors import MissingField
 from grader.service.forms import check_multipart, exercise_numbers, read_upload, seed_of, widget_of
 from grader.service.grading import grade_upload
+from grader.service.language import page_language
 from grader.service.state import Client, Service, get_service
 
 router = APIRouter()
@@ -24,7 +27,9 @@ _GRADE_DESCRIPTION = (
     "Multipart form: `shader` (the .vert file), `exercise` (repeatable; all six when "
     "absent), `widget` (JSON text of the values set in MyGLWidget, optional), `seed` "
     "(optional). Answers the report of `grader grade --format json` with `images` as PNG "
-    "data URLs. A shader that does not compile, loops or is wrong is a graded report (200)."
+    "data URLs. A shader that does not compile, loops or is wrong is a graded report (200). "
+    "Its text is in the language `Accept-Language` prefers (en, ca or es; else GRADER_LANG), "
+    "its ids (check names, mistake ids, statuses) the same in every language."
 )
 
 
@@ -86,6 +91,7 @@ async def grade(
         images,
         Client.of(request),
     )
-    body = report.to_dict()
+    # The text in the client's language (Accept-Language, else GRADER_LANG); the ids as they are.
+    body = localized(report, translator(page_language(request, service.grading.lang))).to_dict()
     body["images"] = await asyncio.to_thread(picture_urls, report.images) if images else {}
     return body

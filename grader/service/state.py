@@ -24,10 +24,13 @@ from jinja2 import Environment, FileSystemLoader, select_autoescape
 from grader.grading.exercises import load_exercises
 from grader.grading.job import GradeJob
 from grader.grading.pool import PoolHealth, Runner, WorkerPool
+from grader.i18n import DEFAULT_LANGUAGE, translator
 from grader.jobs.store import BatchRunner, JobStore
 from grader.report.catalog import catalog
-from grader.report.records import Report, format_points, mistake_headline
+from grader.report.localize import localized, page_helpers
+from grader.report.records import Report
 from grader.service.errors import BatchDisabled, RequestError, ServiceBusy, Unauthorized
+from grader.service.language import NAMES as LANGUAGE_NAMES
 from grader.service.settings import ServiceSettings
 
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -84,9 +87,7 @@ class Service:
         self._templates = Environment(
             loader=FileSystemLoader(_TEMPLATES), autoescape=select_autoescape(["html"])
         )
-        # Points as every output writes them; a report the grader failed on has none.
-        self._templates.globals["points"] = lambda x: "not graded" if x is None else format_points(x)
-        self._templates.globals["mistake_headline"] = mistake_headline
+        self._templates.globals["languages"] = LANGUAGE_NAMES
 
     @property
     def pool(self) -> Runner:
@@ -124,9 +125,15 @@ class Service:
         if self.store is not None:
             self.store.close()
 
-    def render(self, template: str, **values: Any) -> str:
-        """A page from the templates folder."""
-        return self._templates.get_template(template).render(**values)
+    def listing_in(self, lang: str) -> list[dict[str, Any]]:
+        """The exercises the upload form lists, their titles in `lang`."""
+        return localized(self.listing, translator(lang))
+
+    def render(self, template: str, lang: str = DEFAULT_LANGUAGE, **values: Any) -> str:
+        """A page from the templates folder, in `lang` (its text translated already)."""
+        # A report the grader failed on has no points.
+        helpers = page_helpers(lang, translator(lang).gettext("not graded"))
+        return self._templates.get_template(template).render(**helpers, **values)
 
     def health(self) -> PoolHealth:
         """Whether a worker can take a job now (always, for a pool that cannot tell)."""

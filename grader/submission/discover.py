@@ -30,7 +30,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import PurePosixPath
 from typing import Any
 
-from grader.errors import InvalidSubmission, InvalidWidget
+from grader.errors import InvalidSubmission, InvalidWidget, said
+from grader.i18n import N_, Joined, Message
 from grader.submission.cpp.project import (
     Project,
     declared_uniforms,
@@ -128,11 +129,15 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
     if lone is not None and rest:
         assigned.setdefault(lone, []).extend(rest)
     elif lone is not None and not chosen:
-        problems.append(f"{lone} not graded: the exN.vert files cover every exercise")
+        problems.append(Message("{file} not graded: the exN.vert files cover every exercise", file=lone))
     elif rest and chosen:
-        problems.append(f"no ex{rest[0]}.vert and no {SKELETON_SHADER.as_posix()}")
+        problems.append(
+            Message(
+                "no ex{number}.vert and no {skeleton}", number=rest[0], skeleton=SKELETON_SHADER.as_posix()
+            )
+        )
     if not shaders:
-        problems.append("no .vert file")
+        problems.append(N_("no .vert file"))
     files = tuple(
         _shader(name, tuple(numbers), handed_in.files[name], max_source_bytes)
         for name, numbers in assigned.items()
@@ -161,14 +166,22 @@ class _Found:
             if match is not None and int(match[1]) in exercises:
                 self.numbered.setdefault(int(match[1]), []).append(path)
             elif match is not None:
-                problems.append(f"{path}: there is no exercise {int(match[1])} (the exercises are {known})")
+                problems.append(
+                    Message(
+                        "{path}: there is no exercise {number} (the exercises are {known})",
+                        path=path,
+                        number=int(match[1]),
+                        known=known,
+                    )
+                )
             elif (folder := _exercise_folder(path, exercises)) is not None:
                 self.folders.setdefault(folder[0], (folder[1], []))[1].append(path)
             else:
                 self.others.append(path)
 
     def named(self, number: int) -> str | None:
-        return _shallowest(self.numbered.get(number, []), f"ex{number}.vert files", self.problems)
+        what = Message("ex{number}.vert files", number=number)
+        return _shallowest(self.numbered.get(number, []), what, self.problems)
 
     def in_folder(self, number: int) -> str | None:
         """The shader of the folder named for `number`, when one folder is."""
@@ -176,7 +189,15 @@ class _Found:
         if not folders:
             return None
         if len(folders) > 1:
-            self.problems.append(f"two folders for exercise {number}: {' and '.join(sorted(folders)[:2])}")
+            first, second = sorted(folders)[:2]
+            self.problems.append(
+                Message(
+                    "two folders for exercise {number}: {first} and {second}",
+                    number=number,
+                    first=first,
+                    second=second,
+                )
+            )
             return None
         folder = folders[0]
         if folder not in self._folder_choice:
@@ -200,10 +221,14 @@ def _exercise_folder(path: str, exercises: Sequence[int]) -> tuple[str, set[int]
 
 def nothing_to_grade(handed_in: HandIn, found: Plan) -> InvalidSubmission:
     """The caller's error for a submission with no shader at all to grade."""
-    why = "; ".join(found.problems)
     return InvalidSubmission(
-        f"{handed_in.name or 'the submission'} has no shader to grade ({why}): name the shaders "
-        f"ex1.vert ... ex6.vert, or keep the skeleton's {SKELETON_SHADER.as_posix()}"
+        Message(
+            "{name} has no shader to grade ({why}): name the shaders ex1.vert ... ex6.vert, or keep "
+            "the skeleton's {skeleton}",
+            name=handed_in.name or N_("the submission"),
+            why=Joined("; ", found.problems),
+            skeleton=SKELETON_SHADER.as_posix(),
+        )
     )
 
 
@@ -211,18 +236,18 @@ def _shader(name: str, exercises: tuple[int, ...], data: bytes, max_source_bytes
     try:
         return ShaderFile(name, exercises, decode_source(data, name, max_source_bytes).text)
     except InvalidSubmission as exc:
-        return ShaderFile(name, exercises, None, str(exc))
+        return ShaderFile(name, exercises, None, said(exc))
 
 
 def _widget(handed_in: HandIn, problems: list[str]) -> tuple[dict[str, Any], str | None]:
     widgets = [p for p in handed_in.files if PurePosixPath(p).name == WIDGET_FILE]
-    found = _shallowest(widgets, f"{WIDGET_FILE} files (graded without widget values)", problems)
+    found = _shallowest(widgets, N_("widget.json files (graded without widget values)"), problems)
     if found is None:
         return {}, None
     try:
         return load_widget_bytes(handed_in.files[found], found).to_json(), found
     except InvalidWidget as exc:
-        problems.append(f"{exc}; graded without widget values")
+        problems.append(Message("{problem}; graded without widget values", problem=said(exc)))
         return {}, None
 
 
@@ -231,7 +256,7 @@ def _lone(others: list[str], problems: list[str], loaded: set[str]) -> str | Non
     skeleton's, or else the one other shader nearest the top."""
     programs = [p for p in others if p in loaded]
     if programs:
-        return _shallowest(programs, "shaders the programs load", problems)
+        return _shallowest(programs, N_("shaders the programs load"), problems)
     skeletons = [p for p in others if PurePosixPath(p).parts[-2:] == SKELETON_SHADER.parts]
     if skeletons:
         return _shallowest(skeletons, SKELETON_SHADER.as_posix(), problems)
@@ -240,8 +265,11 @@ def _lone(others: list[str], problems: list[str], loaded: set[str]) -> str | Non
     top = _at_top(others)
     if len(top) > 1:
         problems.append(
-            f"cannot tell which shader to grade among {', '.join(top)}: name them ex1.vert ... "
-            "ex6.vert, or hand in one .vert for all exercises"
+            Message(
+                "cannot tell which shader to grade among {files}: name them ex1.vert ... ex6.vert, or "
+                "hand in one .vert for all exercises",
+                files=", ".join(top),
+            )
         )
         return None
     return top[0]
@@ -258,16 +286,18 @@ def _shallowest(paths: list[str], what: str, problems: list[str]) -> str | None:
         return None
     top = _at_top(paths)
     if len(top) > 1:
-        problems.append(f"two {what}: {' and '.join(top[:2])}; keep one")
+        problems.append(
+            Message("two {what}: {first} and {second}; keep one", what=what, first=top[0], second=top[1])
+        )
         return None
     return top[0]
 
 
 _WHAT = {
-    "floor_wall_material": "the floor/wall material",
-    "key_moves": "what K and L do",
-    "uniform_names": "the light's uniform names",
-    "light_position_space": "the space the light's position is sent in",
+    "floor_wall_material": N_("the floor/wall material"),
+    "key_moves": N_("what K and L do"),
+    "uniform_names": N_("the light's uniform names"),
+    "light_position_space": N_("the space the light's position is sent in"),
 }
 
 
@@ -297,8 +327,14 @@ def _programs(
             declared = declared_uniforms(shader.text, shader.name)
             for mine, theirs in mismatched_uniforms(project.reading, declared):
                 problems.append(
-                    f"{project.label} sets the uniform {mine}, but {shader.name} declares {theirs}: "
-                    "the shader never gets the program's value"
+                    Message(
+                        "{project} sets the uniform {mine}, but {shader} declares {theirs}: the shader "
+                        "never gets the program's value",
+                        project=project.label,
+                        mine=mine,
+                        shader=shader.name,
+                        theirs=theirs,
+                    )
                 )
         out.append(replace(shader, widget=widget, origin=origin))
     return tuple(out), list(dict.fromkeys(sources))
@@ -328,7 +364,11 @@ def _merged(
         elif why is not None:
             unread[key] = why
             if failed:
-                problems.append(f"{label}: {_WHAT[key]} could not be read: {why}")
+                problems.append(
+                    Message(
+                        "{project}: {what} could not be read: {why}", project=label, what=_WHAT[key], why=why
+                    )
+                )
     origin: dict[str, Any] = {"read_from": read_from, "unread": unread}
     light = {k: reading.values[k] for k in ("light_position", "light_color") if k in reading.values}
     if light:
