@@ -21,10 +21,12 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 from urllib.parse import quote
 
-from grader.errors import InvalidClass, UsageError
+from grader.errors import InvalidClass, UsageError, said
 from grader.grading.exercises import Exercise
 from grader.grading.pool import Runner
+from grader.i18n import N_, Message, translator
 from grader.report.classes import StudentResult, student_result
+from grader.report.localize import localized
 from grader.report.records import SubmissionReport
 from grader.settings import Settings
 from grader.submission.discover import EXERCISE_FOLDER, Plan, ShaderFile, plan
@@ -90,7 +92,7 @@ def plan_student(
 
 MOODLE_FLAT = re.compile(r"^(?P<student>.+?_\d+)_(?:assignsubmission|onlinetext)_[a-z]+_(?P<file>.+)$")
 """Moodle's "download all submissions" without folders: Ana Garcia_123456_assignsubmission_file_ex1.vert."""
-STRAY = (
+STRAY = N_(
     "{name} sits at the top of the class, outside any student's folder, so it was not graded: "
     "give each student a folder of their own ({example})"
 )
@@ -108,7 +110,7 @@ def _stray(name: str) -> StudentWork | None:
     if not name.lower().endswith((SHADER_SUFFIX, ".zip")):
         return None  # a README, the teacher's own notes
     example = f"{PurePosixPath(name).stem}/{name}"
-    return StudentWork(name, Plan((), problems=(STRAY.format(name=name, example=example),)))
+    return StudentWork(name, Plan((), problems=(Message(STRAY, name=name, example=example),)))
 
 
 def _with_zips(
@@ -121,7 +123,7 @@ def _with_zips(
         try:
             inner = read_work_zip(data, settings, limits, relative).files
         except InvalidClass as exc:
-            problems.append(f"{relative}: {exc}")
+            problems.append(Message("{file}: {problem}", file=relative, problem=said(exc)))
             continue
         files.update({f"{relative[: -len('.zip')]}/{path}": content for path, content in inner.items()})
     return problems
@@ -368,9 +370,16 @@ class ClassPages:
     (The pages' modules are imported here, not at the top: Jinja costs ~30 ms at every start.)"""
 
     def __init__(
-        self, path: Path, class_folder: Path, students: Sequence[StudentWork], settings: Settings
+        self,
+        path: Path,
+        class_folder: Path,
+        students: Sequence[StudentWork],
+        settings: Settings,
+        *,
+        lang: str = "en",
     ) -> None:
-        """Raises UsageError where the pages cannot go (before anything is graded)."""
+        """Raises UsageError where the pages cannot go (before anything is graded). The pages
+        are in `lang`."""
         from grader.report.classview import copies
 
         self.path = path
@@ -382,7 +391,8 @@ class ClassPages:
         self.folder.mkdir(exist_ok=True)
         self.students = list(students)
         self.titles = {n: e.title for n, e in exercise_table(settings).items()}
-        self.heading = f"Class report: {class_folder.resolve().name}"
+        self.heading = Message("Class report: {name}", name=class_folder.resolve().name)
+        self.lang = lang
         self.seed = settings.seed
         self._groups = copies([s.student for s in students], {s.student: s.sources for s in students})
         width = max(3, len(str(len(students))))
@@ -402,7 +412,7 @@ class ClassPages:
 
         pictures = {s.name: picture_urls(s.report.images, self._pictures) for s in report.shaders}
         groups = tuple(g.name for g in self._groups if index in g.students)
-        page = student_page(row, pictures, back=quote(f"../{self.path.name}"), groups=groups)
+        page = student_page(row, pictures, back=quote(f"../{self.path.name}"), groups=groups, lang=self.lang)
         (self.folder / self._files[index]).write_text(page, encoding="utf-8")
 
     def finish(self, results: Sequence[StudentResult]) -> None:
@@ -410,9 +420,16 @@ class ClassPages:
         from grader.report.classpage import class_page
         from grader.report.classview import class_view
 
-        view = class_view(results, self.titles, {s.student: s.sources for s in self.students})
-        facts = (f"Graded {time.strftime('%Y-%m-%d %H:%M')} with seed {self.seed}.",)
-        self.path.write_text(class_page(view, self.link, heading=self.heading, facts=facts), encoding="utf-8")
+        tr = translator(self.lang)
+        titles = {n: tr.text(title) for n, title in self.titles.items()}
+        view = class_view(localized(list(results), tr), titles, {s.student: s.sources for s in self.students})
+        facts = (
+            Message(
+                "Graded {time} with seed {seed}.", time=time.strftime("%Y-%m-%d %H:%M"), seed=str(self.seed)
+            ),
+        )
+        page = class_page(view, self.link, heading=self.heading, facts=facts, lang=self.lang)
+        self.path.write_text(page, encoding="utf-8")
 
 
 def _file_safe(name: str) -> str:

@@ -13,7 +13,7 @@ from grader.grading.capture import Captures, StudentRun
 from grader.grading.checks import capture_check
 from grader.grading.exercises import Exercise
 from grader.grading.reference import ReferenceSide
-from grader.report.records import format_points
+from grader.i18n import Message
 
 Roles = dict[str, tuple[str, str]]
 
@@ -43,9 +43,11 @@ def roles_from_outputs(
     score, choice = max(scored, key=lambda found: found[0])  # the first of the best
     if not choice or score <= unset:
         return dict(roles)
-    why = (
-        f"no name says: set so, exercise {exercise.number}'s captures earn {format_points(score)} "
-        f"points, against {format_points(unset)} left unset"
+    why = Message(
+        "no name says: set so, exercise {number}'s captures earn {score} points, against {unset} left unset",
+        number=exercise.number,
+        score=round(score, 2),
+        unset=round(unset, 2),
     )
     return {**roles, **{name: (role, why) for name, role in choice.items()}}
 
