@@ -146,6 +146,10 @@ def test_a_mistakes_headline_is_the_same_from_the_record_and_from_its_json() -> 
     assert (
         mistake_headline(exercise(2, 9.0, mistake=one)) == "Mistake: One. It costs 1 point (unknown_check)."
     )
+    almost_one = MistakeMatch("z", "Almost one", "", 1.0, costs={"a": 0.333, "b": 0.666})
+    assert mistake_headline(exercise(2, 9.0, mistake=almost_one)).startswith(
+        "Mistake: Almost one. It costs 1 point "
+    )
     unpriced = MistakeMatch("y", "Swapped keys", "", 0.8)
     assert mistake_headline(exercise(2, 9.0, mistake=unpriced)) == "Likely mistake: Swapped keys."
 

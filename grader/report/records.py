@@ -66,7 +66,7 @@ class MistakeMatch:
         if not self.costs:
             return tr.say("Likely mistake: {title}.", title=self.title)
         where = "; ".join(titles.get(name, name) for name in self.costs)
-        cost = sum(self.costs.values())
+        cost = round(sum(self.costs.values()), 2)  # as it is written: 0.999 is "1 point"
         points = tr.say(N_("{points} point") if cost == 1 else N_("{points} points"), points=tr.points(cost))
         return tr.say(
             "Mistake: {title}. It costs {points} ({where}).", title=self.title, points=points, where=where
