@@ -22,6 +22,7 @@ from grader.i18n import LANGUAGES, N_, translator
 from grader.report.catalog import catalog
 from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, prairielearn_not_gradable, render, to_junit
 from grader.report.images import save_images
+from grader.report.localize import localized
 from grader.report.records import SubmissionReport, format_points
 from grader.settings import Settings
 from grader.submission.files import HandIn
@@ -292,13 +293,15 @@ def _emit(text: str, out: Path | None) -> None:
 
 @main.command()
 @click.option("--exercise", "-e", "exercises", type=int, multiple=True)
-def exercises(exercises: tuple[int, ...]) -> None:
-    """List the exercises and their checks."""
+@_lang
+def exercises(exercises: tuple[int, ...], lang: str | None) -> None:
+    """List the exercises and their checks (titles in --lang; ids and numbers the same)."""
     try:
-        listing = catalog(Settings.from_env(), exercises)
+        settings = Settings.from_env()
+        listing = catalog(settings, exercises)
     except UsageError as exc:
-        raise _Usage(str(exc)) from None
-    click.echo(json.dumps(listing, indent=2))
+        raise _Usage(translator(lang or "en").text(said(exc))) from None
+    click.echo(json.dumps(localized(listing, translator(lang or settings.lang)), indent=2))
 
 
 @main.command()

@@ -360,3 +360,102 @@ def test_text_that_is_no_message_stays_as_it_is():
     assert tr.text(compiler) == compiler
     assert tr.text("Error: Something big here") == "Error: Something big here"
     assert tr.text("ok") == "ok" and tr.text("") == ""
+
+
+def test_a_bad_widget_value_is_said_in_catalan_and_spanish():
+    from grader.errors import InvalidWidget, said
+    from grader.submission.widget import load_widget_bytes
+
+    def problem(data: bytes) -> str:
+        with pytest.raises(InvalidWidget) as caught:
+            load_widget_bytes(data)
+        return said(caught.value)
+
+    moved = problem(b'{"key_moves": {"L": [0, 11, 0]}}')
+    assert moved == "widget.json: key_moves.L[1] must be between -10 and 10, got 11"
+    assert translator("ca").text(moved) == "widget.json: key_moves.L[1] ha de ser entre -10 i 10, però és 11"
+    assert translator("es").text(moved) == "widget.json: key_moves.L[1] debe ser entre -10 y 10, pero es 11"
+    space = problem(b'{"light_position_space": "world"}')
+    assert translator("ca").text(space) == (
+        'widget.json: light_position_space ha de ser "SCA" o "SCO", però és "world"'
+    )
+    unknown = problem(b'{"floor_wall_material": {"gloss": 1}}')
+    assert translator("es").text(unknown) == (
+        "widget.json: clave desconocida 'gloss' en floor_wall_material; "
+        "las permitidas son: amb, diff, shin, spec"
+    )
+    broken = problem(b'{"key_moves": ')
+    assert translator("ca").text(broken).startswith("widget.json: els valors del widget no són JSON vàlid: ")
+    # In the student's report, as a problem of the submission.
+    from grader.submission.discover import plan
+
+    files = {"ex1.vert": (REFERENCES / "ex1.vert").read_bytes(), "widget.json": b'{"key_moves": {"K": 1}}'}
+    (found,) = plan(HandIn(files, "ana"), (1,), (), 65536).problems
+    assert translator("ca").text(found) == (
+        "widget.json: key_moves.K ha de ser una llista de 3 nombres, però és 1; "
+        "es corregeix sense valors del widget"
+    )
+
+
+def test_the_upload_pages_widget_fields_are_said_in_the_language(service):
+    shader = (ROOT / "examples" / "broken" / "ex2.vert").read_bytes()
+    form = {"fw_on": "1", "fw_amb": "#000033", "fw_diff": "blue", "fw_spec": "#ffffff", "fw_shin": "100"}
+    page = service.post("/", files=_upload("ex2.vert", shader), data=form, headers={"Accept-Language": "ca"})
+    assert page.status_code == 422
+    said = "el color difús del terra i la paret ha de ser un color com #0000cc, però és &#39;blue&#39;"
+    assert said in page.text
+    form = {"fw_on": "1", "fw_amb": "#000033", "fw_diff": "#0000cc", "fw_spec": "#ffffff", "fw_shin": "20000"}
+    page = service.post("/", files=_upload("ex2.vert", shader), data=form, headers={"Accept-Language": "es"})
+    assert "floor_wall_material.shin debe ser entre 0 y 10000, pero es 20000.0" in page.text
+
+
+def test_what_could_not_be_read_from_the_cpp_is_said_in_catalan(grader):
+    from test_cpp_projects import project_files
+
+    files = project_files("base")
+    for name in ("BL3GLWidget.cpp", "BL3GLWidget.h"):
+        del files[name]
+    report = grade_submission(HandIn(files, "ana"), LocalRunner(grader), exercises=[6])
+    english = json.loads(render(report, "json", "en"))
+    catalan = json.loads(render(report, "json", "ca"))
+    assert english["shaders"][0]["widget"]["unread"]["key_moves"] == (
+        "after K: BL3GLWidget::paintGL() is not in the files read"
+    )
+    unread = catalan["shaders"][0]["widget"]["unread"]
+    assert unread["key_moves"] == "després de K: BL3GLWidget::paintGL() no és als fitxers llegits"
+    assert unread["floor_wall_material"].endswith("; BL3GLWidget no és entre els fitxers llegits")
+    assert set(unread) == set(english["shaders"][0]["widget"]["unread"])
+    assert catalan["shaders"][0]["widget"]["read_from"] == english["shaders"][0]["widget"]["read_from"]
+    problems = " ".join(catalan["problems"])
+    assert ".pro inclou BL3GLWidget.cpp, que no és a l'entrega" in problems
+    assert "no s'ha pogut llegir" in problems and "is not in the files read" not in problems
+    # Read back from JSON (a stored class job), it is said the same.
+    back = localized(json.loads(report.to_json()), translator("ca"))
+    assert back["shaders"][0]["widget"]["unread"] == unread
+
+
+def test_grader_exercises_lang():
+    english = _run("exercises", "-e", "3")
+    spanish = _run("exercises", "-e", "3", "--lang", "es")
+    assert english.returncode == 0 and spanish.returncode == 0, spanish.stderr
+    en, es = json.loads(english.stdout), json.loads(spanish.stdout)
+    assert es[0]["title"] == "Suelo y pared de plástico azul"
+    assert en[0]["title"] == "Blue plastic floor and wall"
+    assert [c["name"] for c in es[0]["checks"]] == [c["name"] for c in en[0]["checks"]]
+    assert [c["points"] for c in es[0]["checks"]] == [c["points"] for c in en[0]["checks"]]
+    assert es[0]["checks"][0]["title"] != en[0]["checks"][0]["title"]
+    catalan = json.loads(_run("exercises", "-e", "3", env={"GRADER_LANG": "ca"}).stdout)
+    assert catalan[0]["title"] == "Terra i paret de plàstic blau"
+    assert _run("exercises", "--lang", "fr").returncode == 2
+
+
+def test_get_exercises_answers_in_the_accepted_language(service):
+    english = service.get("/exercises").json()
+    catalan = service.get("/exercises", headers={"Accept-Language": "ca-ES,ca;q=0.9"}).json()
+    assert [e["exercise"] for e in catalan] == [e["exercise"] for e in english]
+    three = next(e for e in catalan if e["exercise"] == 3)
+    assert three["title"] == "Terra i paret de plàstic blau"
+    assert [c["name"] for c in three["checks"]] == [
+        c["name"] for c in next(e for e in english if e["exercise"] == 3)["checks"]
+    ]
+    assert next(e for e in english if e["exercise"] == 3)["title"] == "Blue plastic floor and wall"

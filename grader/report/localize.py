@@ -1,8 +1,9 @@
 """A grading said in another language: every student-facing string of a report translated
 (check titles and messages, the mistake, findings, the compile explanation, why each uniform got
-its role, what could not be graded), its ids kept (check names, mistake ids, statuses, numbers).
-It works on the records and on their JSON alike (the pages and the stored class jobs hold JSON),
-so one grading can be rendered in any language."""
+its role, what could not be graded, why a widget value could not be read from the C++), its ids
+kept (check names, mistake ids, statuses, numbers). It works on the records and on their JSON
+alike (the pages and the stored class jobs hold JSON), so one grading can be rendered in any
+language."""
 
 from __future__ import annotations
 
@@ -19,10 +20,13 @@ TEXT = frozenset({"title", "message", "explanation", "light_position_space", "su
 TEXT_LISTS = frozenset({"problems"})
 TEXT_VALUES = frozenset({"uniforms"})
 """A uniform's name -> what the program sets in it, and why."""
+WIDGET = frozenset({"widget", "origin"})
+"""A shader's widget values and where they came from: text only in why a value could not be read
+(`unread`); the values, their keys and the C++ lines they came from as they are."""
 NESTED = frozenset(
     {"shaders", "report", "exercises", "checks", "findings", "mistake", "compile", "errors", "files"}
 )
-_KEYS = TEXT | TEXT_LISTS | TEXT_VALUES | NESTED
+_KEYS = TEXT | TEXT_LISTS | TEXT_VALUES | WIDGET | NESTED
 
 
 def localized(value: T, tr: Translator) -> T:
@@ -53,6 +57,8 @@ def _field(key: str, value: Any, tr: Translator) -> Any:
         return [tr.text(item) for item in value]
     if key in TEXT_VALUES and isinstance(value, dict):
         return {name: tr.text(what) for name, what in value.items()}
+    if key in WIDGET and isinstance(value, dict) and isinstance(value.get("unread"), dict):
+        return value | {"unread": {name: tr.text(why) for name, why in value["unread"].items()}}
     if key in NESTED:
         return _walk(value, tr)
     return value

@@ -111,7 +111,9 @@ def page_exercises(form: FormData, known: list[int]) -> tuple[int, ...]:
 def _colour(value: str, what: str) -> list[float]:
     text = value.strip().lstrip("#")
     if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
-        raise InvalidWidget(f"the {what} must be a colour like #0000cc, got {reprlib.repr(value)}")
+        raise InvalidWidget(
+            Message("{what} must be a colour like #0000cc, got {value}", what=what, value=reprlib.repr(value))
+        )
     return [int(text[i : i + 2], 16) / 255 for i in (0, 2, 4)]
 
 
@@ -119,10 +121,14 @@ def _number(value: str, what: str) -> float:
     try:
         number = float(value)
     except ValueError:
-        raise InvalidWidget(f"the {what} must be a number, got {reprlib.repr(value)}") from None
+        raise InvalidWidget(_not_a_number(value, what)) from None
     if not math.isfinite(number):
-        raise InvalidWidget(f"the {what} must be a number, got {reprlib.repr(value)}")
+        raise InvalidWidget(_not_a_number(value, what))
     return number
+
+
+def _not_a_number(value: str, what: str) -> Message:
+    return Message("{what} must be a number, got {value}", what=what, value=reprlib.repr(value))
 
 
 def widget_from_form(form: FormData) -> dict[str, Any]:
@@ -134,15 +140,18 @@ def widget_from_form(form: FormData) -> dict[str, Any]:
         data = widget_of(raw)
     if form.get("fw_on"):
         data["floor_wall_material"] = {
-            "amb": _colour(str(form.get("fw_amb", "")), "floor/wall ambient colour"),
-            "diff": _colour(str(form.get("fw_diff", "")), "floor/wall diffuse colour"),
-            "spec": _colour(str(form.get("fw_spec", "")), "floor/wall specular colour"),
-            "shin": _number(str(form.get("fw_shin", "")), "floor/wall shininess"),
+            "amb": _colour(str(form.get("fw_amb", "")), N_("the floor/wall ambient colour")),
+            "diff": _colour(str(form.get("fw_diff", "")), N_("the floor/wall diffuse colour")),
+            "spec": _colour(str(form.get("fw_spec", "")), N_("the floor/wall specular colour")),
+            "shin": _number(str(form.get("fw_shin", "")), N_("the floor/wall shininess")),
         }
     if form.get("keys_on"):
         data["key_moves"] = {
             key: [
-                _number(str(form.get(f"{key.lower()}_{axis}", "0") or "0"), f"{key} move's {axis}")
+                _number(
+                    str(form.get(f"{key.lower()}_{axis}", "0") or "0"),
+                    Message("the {key} move's {axis}", key=key, axis=axis),
+                )
                 for axis in "xyz"
             ]
             for key in ("K", "L")

@@ -57,9 +57,12 @@ async def health(service: Annotated[Service, Depends(get_service)]) -> JSONRespo
 
 
 @router.get("/exercises", summary="The exercises and their checks")
-async def exercises(service: Annotated[Service, Depends(get_service)]) -> list[dict[str, Any]]:
-    # The catalogue of exercises and checks the upload page also lists.
-    return service.listing
+async def exercises(
+    request: Request, service: Annotated[Service, Depends(get_service)]
+) -> list[dict[str, Any]]:
+    # The catalogue of exercises and checks the upload page also lists, its titles in the
+    # client's language (Accept-Language, else GRADER_LANG); numbers and check names the same.
+    return service.listing_in(page_language(request, service.grading.lang))
 
 
 @router.post(

@@ -356,8 +356,16 @@ def _merged(
             widget[key], read_from[key] = given[key], str(given_name)
             if mine is not None and not _close(mine, given[key]):
                 problems.append(
-                    f"{given_name} gives {key} {_shown(given[key])}, but {label} sets {_shown(mine)} "
-                    f"({reading.read_from[key]}); graded with {given_name}'s"
+                    Message(
+                        "{widget} gives {key} {given}, but {project} sets {mine} ({lines}); graded with "
+                        "{widget}'s",
+                        widget=str(given_name),
+                        key=key,
+                        given=_shown(given[key]),
+                        project=label,
+                        mine=_shown(mine),
+                        lines=reading.read_from[key],
+                    )
                 )
         elif mine is not None:
             widget[key], read_from[key] = mine, reading.read_from[key]
@@ -374,7 +382,7 @@ def _merged(
     if light:
         origin["light"] = light
         read_from.update((k, reading.read_from[k]) for k in light)
-    problems.extend(f"{label}: {note}" for note in reading.notes)
+    problems.extend(Message("{file}: {problem}", file=label, problem=note) for note in reading.notes)
     return widget, origin
 
 
@@ -387,7 +395,7 @@ def _checked(key: str, project: Project) -> tuple[Any, str | None, bool]:
     try:
         return parse_widget({key: reading.values[key]}).to_json()[key], None, False
     except InvalidWidget as exc:  # a value widget.json could not hold either (shin 20000)
-        return None, f"{reading.read_from[key]}: {exc}", True
+        return None, Message("{file}: {problem}", file=reading.read_from[key], problem=said(exc)), True
 
 
 def _close(mine: Any, given: Any) -> bool:

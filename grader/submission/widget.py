@@ -12,6 +12,7 @@ ambient_light, normal_matrix, proj, view, model), as GLSL names it (a struct's m
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -20,7 +21,8 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, Stri
 
 from grader.engine.model import Material
 from grader.engine.scene import Vec3
-from grader.errors import InvalidWidget
+from grader.errors import InvalidWidget, said
+from grader.i18n import N_, Message
 
 WIDGET_FILE = "widget.json"
 """Where a submission keeps its widget values."""
@@ -58,7 +60,7 @@ def _number(low: float, high: float) -> Any:
 
     def check(value: Any) -> Any:
         if type(value) in (int, float) and value == value and not low <= value <= high:  # (NaN != NaN)
-            raise ValueError(f"must be between {low:g} and {high:g}")
+            raise ValueError(Message("between {low:g} and {high:g}", low=low, high=high))
         return value
 
     return Annotated[float, Strict(), Field(allow_inf_nan=False), BeforeValidator(check)]
@@ -66,7 +68,7 @@ def _number(low: float, high: float) -> Any:
 
 def _three(value: Any) -> Any:  # before the numbers are checked, as [1, 2]'s fault is its length
     if not isinstance(value, list | tuple) or len(value) != 3:
-        raise ValueError("must be a list of 3 numbers")
+        raise ValueError(N_("a list of 3 numbers"))
     return value
 
 
@@ -115,13 +117,15 @@ WIDGET_KEYS = tuple(WidgetValues.model_fields)
 
 
 _MUST_BE = {
-    **dict.fromkeys(("float_type", "finite_number"), "must be a number"),
+    **dict.fromkeys(("float_type", "finite_number"), N_("a number")),
     **dict.fromkeys(
         ("string_type", "string_pattern_mismatch"),
-        "must be a uniform name as GLSL writes it (posFocus, focus.pos, lights[0].pos)",
+        N_("a uniform name as GLSL writes it (posFocus, focus.pos, lights[0].pos)"),
     ),
-    "model_type": "must be an object",
+    "model_type": N_("an object"),
 }
+"""What a value of the wrong type must be ("{where} must be {what}"), by pydantic's error type;
+our own checks' words come in their ValueError."""
 _RANK = {"extra_forbidden": 0, "missing": 1}
 
 
@@ -130,13 +134,13 @@ def _shown(value: Any) -> str:
     try:
         text = json.dumps(value)
     except (RecursionError, ValueError, TypeError):
-        return "a value too deep or too long to show"
+        return N_("a value too deep or too long to show")
     return text if len(text) <= 40 else text[:36] + "..."
 
 
 def _where(loc: Any) -> str:
     text = "".join(f"[{part}]" if isinstance(part, int) else f".{part}" for part in loc).lstrip(".")
-    return text or "the widget values"
+    return text or N_("the widget values")
 
 
 def _invalid(exc: ValidationError) -> InvalidWidget:
@@ -149,14 +153,38 @@ def _invalid(exc: ValidationError) -> InvalidWidget:
         for part in parent:
             model = model.model_fields[part].annotation
         allowed = ", ".join(sorted(model.model_fields))
-        return InvalidWidget(f"unknown key {loc[-1]!r} in {_where(parent)}; allowed: {allowed}")
+        return InvalidWidget(
+            Message(
+                "unknown key {key} in {where}; allowed: {allowed}",
+                key=repr(loc[-1]),
+                where=_where(parent),
+                allowed=allowed,
+            )
+        )
     if kind == "missing":
         missing = [str(e["loc"][-1]) for e in errors if e["type"] == "missing" and e["loc"][:-1] == parent]
-        return InvalidWidget(f"{_where(parent)} is missing {', '.join(missing)}")
+        return InvalidWidget(
+            Message("{where} is missing {keys}", where=_where(parent), keys=", ".join(missing))
+        )
     # Else our checks' words, or pydantic's ("Input should be 'SCA' or 'SCO'") with JSON's quotes.
-    what = _MUST_BE.get(kind) or str(first.get("ctx", {}).get("error") or first["msg"])
-    what = what.replace("Input should be", "must be").replace("'", '"')
-    return InvalidWidget(f"{_where(loc)} {what}, got {_shown(first['input'])}")
+    where, shown = _where(loc), _shown(first["input"])
+    what = _MUST_BE.get(kind) or _must_be(first)
+    if what is None:  # words of pydantic's we have no template of: as pydantic says them
+        words = str(first["msg"]).replace("Input should be", "must be").replace("'", '"')
+        return InvalidWidget(f"{where} {words}, got {shown}")
+    return InvalidWidget(Message("{where} must be {what}, got {shown}", where=where, what=what, shown=shown))
+
+
+def _must_be(error: Any) -> str | None:
+    """What a value must be, in our checks' words (a Message or a constant), or for one of
+    pydantic's choices ("Input should be 'SCA' or 'SCO'"); None for pydantic's other words."""
+    cause = error.get("ctx", {}).get("error")
+    if cause is not None:
+        return said(cause)
+    choices = re.findall(r"'([^']*)'", str(error.get("ctx", {}).get("expected", "")))
+    if error["type"] == "literal_error" and len(choices) == 2:
+        return Message('"{first}" or "{second}"', first=choices[0], second=choices[1])
+    return None
 
 
 def parse_widget(data: Any) -> Widget:
@@ -182,12 +210,17 @@ def load_widget_text(text: str) -> Widget:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InvalidWidget(
-            f"the widget values are not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
+            Message(
+                "the widget values are not valid JSON: {error} (line {line}, column {column})",
+                error=exc.msg,
+                line=exc.lineno,
+                column=exc.colno,
+            )
         ) from None
     except RecursionError:
-        raise InvalidWidget("the widget values are nested too deeply") from None
+        raise InvalidWidget(N_("the widget values are nested too deeply")) from None
     except ValueError:  # an integer of thousands of digits
-        raise InvalidWidget("the widget values hold a number with too many digits") from None
+        raise InvalidWidget(N_("the widget values hold a number with too many digits")) from None
     return parse_widget(data)
 
 
@@ -196,11 +229,11 @@ def load_widget_bytes(data: bytes, name: str = WIDGET_FILE) -> Widget:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise InvalidWidget(f"{name} is not UTF-8 text") from None
+        raise InvalidWidget(Message("{name} is not UTF-8 text", name=name)) from None
     try:
         return load_widget_text(text)
     except InvalidWidget as exc:
-        raise InvalidWidget(f"{name}: {exc}") from None
+        raise InvalidWidget(Message("{file}: {problem}", file=name, problem=said(exc))) from None
 
 
 def load_widget_file(path: Path) -> Widget:
@@ -208,5 +241,7 @@ def load_widget_file(path: Path) -> Widget:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise InvalidWidget(f"cannot read the widget file {path}: {exc}") from None
+        raise InvalidWidget(
+            Message("cannot read the widget file {path}: {error}", path=str(path), error=str(exc))
+        ) from None
     return load_widget_bytes(data, str(path))

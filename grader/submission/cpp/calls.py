@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from grader.i18n import N_, Message
 from grader.submission.cpp.state import State, place
 from grader.submission.cpp.syntax import BUILTIN_TYPES, Call, Cast, Expr, Index, Member, Name, Unary, Where
 from grader.submission.cpp.syntax import Num as NumLit
@@ -53,7 +54,7 @@ def call(m: Machine, expr: Call, state: State, where: Where) -> Value:
         return _method(m, func, expr.args, state, where)
     m.eval(func, state, where)
     _arguments(m, expr.args, state, where)
-    return Unknown(f"a call at {place(where)} that cannot be followed")
+    return Unknown(Message("a call at {where} that cannot be followed", where=place(where)))
 
 
 def resolve(m: Machine, name: str, start: str | None, count: int) -> list[Function]:
@@ -81,7 +82,7 @@ def _named(m: Machine, func: Name, exprs: tuple[Expr, ...], state: State, where:
     args = _arguments(m, exprs, state, where)
     if owner is not None and owner in m.missing:
         # A method of a base class whose sources are not here may set anything it has.
-        why = f"{owner}::{last}() is not in the files read"
+        why = Message("{owner}::{name}() is not in the files read", owner=owner, name=last)
         state.members = dict.fromkeys(state.members, Unknown(why))
         uniforms = [k for k in state.gl if isinstance(k, tuple) and k[0] == "uniform"]
         state.gl.update((k, Unknown(why)) for k in uniforms)
@@ -93,8 +94,13 @@ def _named(m: Machine, func: Name, exprs: tuple[Expr, ...], state: State, where:
         return found
     for expr in exprs:  # what an unknown function is passed by address, it may write
         if isinstance(expr, Unary) and expr.op == "&":
-            m.assign(expr.operand, Unknown(f"set by {last}() at {place(where)}"), state, where)
-    return Unknown(f"{last}() at {place(where)} is not followed")
+            m.assign(
+                expr.operand,
+                Unknown(Message("set by {name}() at {where}", name=last, where=place(where))),
+                state,
+                where,
+            )
+    return Unknown(Message("{name}() at {where} is not followed", name=last, where=place(where)))
 
 
 def _method(m: Machine, func: Member, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
@@ -114,10 +120,17 @@ def _method(m: Machine, func: Member, exprs: tuple[Expr, ...], state: State, whe
             return Num(float(len(obj.items)), True)
         if name in ("push_back", "append", "emplace_back") and len(args) == 1:
             m.assign(func.obj, Arr((*obj.items, args[0])), state, where)
-            return Unknown("returns nothing")
+            return Unknown(N_("returns nothing"))
     if isinstance(obj, Unknown):
         return obj
-    return Unknown(f"{describe(obj)}.{name}() at {place(where)} is not followed")
+    return Unknown(
+        Message(
+            "{object}.{name}() at {where} is not followed",
+            object=describe(obj),
+            name=name,
+            where=place(where),
+        )
+    )
 
 
 def _arguments(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> list[Value]:
@@ -147,7 +160,7 @@ def pointee(m: Machine, expr: Expr, state: State, where: Where) -> Value:
 
 def _arg(m: Machine, exprs: tuple[Expr, ...], i: int, state: State, where: Where) -> Value:
     if i >= len(exprs):
-        return Unknown(f"a GL call at {place(where)} lacks an argument")
+        return Unknown(Message("a GL call at {where} lacks an argument", where=place(where)))
     return m.eval(exprs[i], state, where)
 
 
@@ -156,7 +169,9 @@ def _location(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where, k
     label = _arg(m, exprs, 1, state, where)
     if isinstance(label, Text):
         return Loc(kind, label.s, frozenset({where}))
-    return Unknown(f"the {kind} name asked for at {place(where)} cannot be told")
+    return Unknown(
+        Message("the {kind} name asked for at {where} cannot be told", kind=kind, where=place(where))
+    )
 
 
 def set_uniform(loc: Value, value: Value, state: State, where: Where) -> None:
@@ -164,8 +179,16 @@ def set_uniform(loc: Value, value: Value, state: State, where: Where) -> None:
         state.gl[("uniform", loc.name)] = value
         state.gl[("sent", loc.name)] = Loc("uniform", loc.name, loc.at | {where})  # located and sent
         return
-    cause = f" ({loc.why})" if isinstance(loc, Unknown) else ""
-    why = f"a uniform is set at {place(where)} through a location that cannot be told{cause}"
+    if isinstance(loc, Unknown):
+        why = Message(
+            "a uniform is set at {where} through a location that cannot be told ({why})",
+            where=place(where),
+            why=loc.why,
+        )
+    else:
+        why = Message(
+            "a uniform is set at {where} through a location that cannot be told", where=place(where)
+        )
     for key in [k for k in state.gl if isinstance(k, tuple) and k[0] == "uniform"]:
         state.gl[key] = Unknown(why)
     state.gl[("uniform", "?")] = Unknown(why)
@@ -188,12 +211,12 @@ def _uniform(lanes: int, by_pointer: bool, matrix: bool = False) -> GLCall:
                 numbers = flat(value)
                 value = numbers if isinstance(numbers, Unknown) else Vec(tuple(numbers[:lanes]))
             if matrix and not isinstance(value, Mat | Unknown):
-                value = Unknown(f"the matrix sent at {place(where)} cannot be told")
+                value = Unknown(Message("the matrix sent at {where} cannot be told", where=place(where)))
         else:
             args = [_arg(m, exprs, i, state, where) for i in range(1, lanes + 1)]
             value = args[0] if lanes == 1 else vector(lanes, args, frozenset({where}))
         set_uniform(loc, value, state, where)
-        return Unknown("returns nothing")
+        return Unknown(N_("returns nothing"))
 
     return run
 
@@ -214,7 +237,7 @@ def _generate(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -
         target = target.operand
         if n == 1:
             m.assign(target, fresh(), state, where)
-            return Unknown("returns nothing")
+            return Unknown(N_("returns nothing"))
         if isinstance(target, Index):
             target = target.obj
     if target is not None:
@@ -222,20 +245,27 @@ def _generate(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -
         if isinstance(names, Arr) and len(names.items) >= n:
             m.assign(target, Arr(tuple(fresh() for _ in range(n)) + names.items[n:]), state, where)
         else:
-            m.assign(target, Unknown(f"names made at {place(where)} into {describe(names)}"), state, where)
-    return Unknown("returns nothing")
+            m.assign(
+                target,
+                Unknown(
+                    Message("names made at {where} into {target}", where=place(where), target=describe(names))
+                ),
+                state,
+                where,
+            )
+    return Unknown(N_("returns nothing"))
 
 
 def _bind_array(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
     state.gl["vao"] = _arg(m, exprs, 0, state, where)
-    return Unknown("returns nothing")
+    return Unknown(N_("returns nothing"))
 
 
 def _bind_buffer(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
     target, buffer = _arg(m, exprs, 0, state, where), _arg(m, exprs, 1, state, where)
     if isinstance(target, Text) and target.s == ARRAY_BUFFER:
         state.gl["array_buffer"] = buffer
-    return Unknown("returns nothing")
+    return Unknown(N_("returns nothing"))
 
 
 def _buffer_data(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
@@ -245,8 +275,10 @@ def _buffer_data(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where
     if isinstance(target, Text) and target.s == ARRAY_BUFFER:
         buffer = state.gl.get("array_buffer")
         key = buffer.x if isinstance(buffer, Num) else "?"
-        state.gl[("buffer", key)] = data if key != "?" else Unknown(f"a buffer filled at {place(where)}")
-    return Unknown("returns nothing")
+        state.gl[("buffer", key)] = (
+            data if key != "?" else Unknown(Message("a buffer filled at {where}", where=place(where)))
+        )
+    return Unknown(N_("returns nothing"))
 
 
 def _attribute(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
@@ -267,9 +299,9 @@ def _attribute(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) 
         state.gl[("attrib", key, name)] = Arr((buffer, size))
     else:
         state.gl[("attrib", key, name)] = Unknown(
-            f"the buffer of {name} set at {place(where)} cannot be told"
+            Message("the buffer of {name} set at {where} cannot be told", name=name, where=place(where))
         )
-    return Unknown("returns nothing")
+    return Unknown(N_("returns nothing"))
 
 
 def _bind_attribute(m: Machine, exprs: tuple[Expr, ...], state: State, where: Where) -> Value:
@@ -277,7 +309,7 @@ def _bind_attribute(m: Machine, exprs: tuple[Expr, ...], state: State, where: Wh
     index, label = _arg(m, exprs, 1, state, where), _arg(m, exprs, 2, state, where)
     if isinstance(index, Num) and isinstance(label, Text):
         state.gl[("bind", index.x)] = Text(label.s)
-    return Unknown("returns nothing")
+    return Unknown(N_("returns nothing"))
 
 
 _GL: dict[str, GLCall] = {

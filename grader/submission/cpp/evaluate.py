@@ -8,6 +8,7 @@ import math
 import zlib
 from abc import ABC, abstractmethod
 
+from grader.i18n import N_, Message
 from grader.submission.cpp import calls
 from grader.submission.cpp.program import Program
 from grader.submission.cpp.state import State, join_values, place
@@ -74,7 +75,7 @@ class Evaluator(ABC):
     def tick(self) -> None:
         self.steps -= 1
         if self.steps < 0:
-            raise TooComplex("the program takes too many steps to follow")
+            raise TooComplex(N_("the program takes too many steps to follow"))
 
     @abstractmethod
     def invoke(
@@ -88,10 +89,18 @@ class Evaluator(ABC):
         """Calls one of the project's functions (see `Machine`)."""
 
     def undecided(self, test: Value, where: Where) -> str:
-        cause = f": {test.why}" if isinstance(test, Unknown) else ""
-        if len(cause) > 160:  # reasons nest; the first is enough to find the place
-            cause = cause[:157] + "..."
-        return f"it depends on a condition at {place(where)} that cannot be evaluated{cause}"
+        if not isinstance(test, Unknown):
+            return Message(
+                "it depends on a condition at {where} that cannot be evaluated", where=place(where)
+            )
+        why = test.why
+        if len(why) > 158:  # reasons nest; the first is enough to find the place
+            why = why[:155] + "..."
+        return Message(
+            "it depends on a condition at {where} that cannot be evaluated: {why}",
+            where=place(where),
+            why=why,
+        )
 
     # -- declarations and assignments --------------------------------------------------------
 
@@ -131,7 +140,9 @@ class Evaluator(ABC):
             count = args[0]
             if isinstance(count, Num) and 0 <= count.x <= MAX_ARRAY:
                 return Arr((args[1],) * int(count.x))
-        return Unknown(f"a {type_name or 'C++'} object")
+        return (
+            Unknown(Message("a {type} object", type=type_name)) if type_name else Unknown(N_("a C++ object"))
+        )
 
     def _array(self, type_name: str, d: Declarator, state: State, where: Where) -> Value:
         size = None if d.size is None else self.eval(d.size, state, where)
@@ -139,11 +150,11 @@ class Evaluator(ABC):
         if isinstance(d.init, Braces):
             items = [converted(self.eval(a, state, where), type_name) for a in d.init.items]
         elif d.init is not None:
-            return Unknown(f"{d.name} is set from an expression that cannot be followed")
+            return Unknown(Message("{name} is set from an expression that cannot be followed", name=d.name))
         if size is None:
             return Arr(tuple(items))
         if not isinstance(size, Num) or not 0 <= size.x <= MAX_ARRAY:
-            return Unknown(f"{d.name} has a size that cannot be told")
+            return Unknown(Message("{name} has a size that cannot be told", name=d.name))
         zero = (
             self.construct(type_name, [], where) if d.init is not None else _unset(d.name, kind_of(type_name))
         )
@@ -214,7 +225,7 @@ class Evaluator(ABC):
         if isinstance(expr, Cast):
             return converted(self.eval(expr.operand, state, where), expr.type)
         assert isinstance(expr, Opaque)
-        return Unknown(f"{expr.why} at {place(where)} is not followed")
+        return Unknown(Message("{what} at {where} is not followed", what=expr.why, where=place(where)))
 
     def lookup(self, name: Name, state: State) -> Value:
         parts = name.parts
@@ -229,10 +240,10 @@ class Evaluator(ABC):
         if last in self.program.ambiguous_macros:
             return Unknown(self.program.ambiguous_macros[last])
         if last in self.member_types:
-            return Unknown(f"{last} is never set")
+            return Unknown(Message("{name} is never set", name=last))
         if len(parts) > 1 or last.startswith("GL_"):
             return Text("::".join(parts))  # a library's constant, passed on as a symbol
-        return Unknown(f"{last} is not defined in the files read")
+        return Unknown(Message("{name} is not defined in the files read", name=last))
 
     def _member(self, expr: Member, state: State, where: Where) -> Value:
         if _is_this(expr.obj):
@@ -241,7 +252,9 @@ class Evaluator(ABC):
         if expr.name in COMPONENTS:
             return _item(whole, Num(float(COMPONENTS[expr.name]), True))
         return (
-            whole if isinstance(whole, Unknown) else Unknown(f"{describe(whole)}.{expr.name} is not followed")
+            whole
+            if isinstance(whole, Unknown)
+            else Unknown(Message("{object}.{name} is not followed", object=describe(whole), name=expr.name))
         )
 
     def _assign(self, expr: Assign, state: State, where: Where) -> Value:
@@ -266,8 +279,8 @@ class Evaluator(ABC):
             return arithmetic("*", Num(-1.0, True), old, here)
         if op == "!":
             holds = truth(old)
-            return Unknown("a negated unknown") if holds is None else Num(float(not holds), True, here)
-        return old if op == "+" else Unknown(f"the operator {op} is not followed")
+            return Unknown(N_("a negated unknown")) if holds is None else Num(float(not holds), True, here)
+        return old if op == "+" else Unknown(Message("the operator {op} is not followed", op=op))
 
     def _binary(self, expr: Binary, state: State, where: Where) -> Value:
         left = self.eval(expr.left, state, where)
@@ -281,7 +294,11 @@ class Evaluator(ABC):
                 second = None
             if second is None:
                 cause = left if first is None else right
-                return cause if isinstance(cause, Unknown) else Unknown(f"{describe(cause)} as a condition")
+                return (
+                    cause
+                    if isinstance(cause, Unknown)
+                    else Unknown(Message("{value} as a condition", value=describe(cause)))
+                )
             return Num(float(second), True)
         right = self.eval(expr.right, state, where)
         return arithmetic(expr.op, left, right, frozenset({where}))
@@ -302,28 +319,34 @@ def _is_this(expr: Expr) -> bool:
 def _unset(name: str, kind: str) -> Value:
     if kind.startswith("vec"):
         return Vec((math.nan,) * int(kind[3]))  # lanes set one by one later are read then
-    return Unknown(f"{name} is never set")
+    return Unknown(Message("{name} is never set", name=name))
 
 
 def _item(whole: Value, index: Value) -> Value:
     if isinstance(whole, Unknown):
         return whole
     if not isinstance(index, Num) or index.x != int(index.x):
-        return index if isinstance(index, Unknown) else Unknown("an index that cannot be told")
+        return index if isinstance(index, Unknown) else Unknown(N_("an index that cannot be told"))
     i = int(index.x)
     if isinstance(whole, Arr) and 0 <= i < len(whole.items):
         return whole.items[i]
     if isinstance(whole, Vec) and 0 <= i < len(whole.xs):
         lane = whole.xs[i]
-        return Unknown("a vector lane that is never set") if math.isnan(lane) else Num(lane, False, whole.at)
-    return Unknown(f"item {i} of {describe(whole)}")
+        return (
+            Unknown(N_("a vector lane that is never set")) if math.isnan(lane) else Num(lane, False, whole.at)
+        )
+    return Unknown(Message("item {index} of {value}", index=i, value=describe(whole)))
 
 
 def _with_item(whole: Value, index: Value, value: Value) -> Value:
     if isinstance(whole, Vec):
         return _with_lane(whole, index.x if isinstance(index, Num) else -1, value)
     if not isinstance(whole, Arr) or not isinstance(index, Num) or not 0 <= index.x < len(whole.items):
-        return whole if isinstance(whole, Unknown) else Unknown("an item set at an index that cannot be told")
+        return (
+            whole
+            if isinstance(whole, Unknown)
+            else Unknown(N_("an item set at an index that cannot be told"))
+        )
     items = list(whole.items)
     items[int(index.x)] = value
     return Arr(tuple(items))
@@ -331,9 +354,17 @@ def _with_item(whole: Value, index: Value, value: Value) -> Value:
 
 def _with_lane(whole: Value, lane: float, value: Value) -> Value:
     if not isinstance(whole, Vec) or not 0 <= lane < len(whole.xs) or lane != int(lane):
-        return whole if isinstance(whole, Unknown) else Unknown(f"a lane of {describe(whole)}")
+        return (
+            whole
+            if isinstance(whole, Unknown)
+            else Unknown(Message("a lane of {value}", value=describe(whole)))
+        )
     if not isinstance(value, Num):
-        return value if isinstance(value, Unknown) else Unknown(f"a lane set to {describe(value)}")
+        return (
+            value
+            if isinstance(value, Unknown)
+            else Unknown(Message("a lane set to {value}", value=describe(value)))
+        )
     xs = list(whole.xs)
     xs[int(lane)] = value.x
     return Vec(tuple(xs), whole.at | value.at)

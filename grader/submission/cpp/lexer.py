@@ -13,6 +13,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from grader.i18n import Message
+
 
 class Token(NamedTuple):
     kind: str  # "id", "num", "str", "chr" or "op"
@@ -48,21 +50,23 @@ def decode(data: bytes, name: str, max_bytes: int) -> str:
     (Catalan written on Windows) are common and harmless, so bytes that are not UTF-8 are read
     as Latin-1; UTF-16 is read where its byte-order mark says so."""
     if len(data) > max_bytes:
-        raise Unreadable(f"{name} is larger than the limit of {max_bytes} bytes")
+        raise Unreadable(
+            Message("{name} is larger than the limit of {limit} bytes", name=name, limit=max_bytes)
+        )
     if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
         try:
             text = data.decode("utf-16")
         except UnicodeDecodeError:
-            raise Unreadable(f"{name} says it is UTF-16 but is not") from None
+            raise Unreadable(Message("{name} says it is UTF-16 but is not", name=name)) from None
     elif b"\x00" in data:
-        raise Unreadable(f"{name} is a binary file, not C++ source text")
+        raise Unreadable(Message("{name} is a binary file, not C++ source text", name=name))
     else:
         try:
             text = data.decode("utf-8-sig")
         except UnicodeDecodeError:
             text = data.decode("latin-1")
     if not text.strip():
-        raise Unreadable(f"{name} is empty")
+        raise Unreadable(Message("{name} is empty", name=name))
     return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
@@ -219,7 +223,9 @@ def expand(tokens: list[Token], defines: dict[str, tuple[list[Token], int]]) -> 
         if body is None or token.text in using or depth >= _MAX_EXPANSION:
             out.append(token._replace(file=at.file, line=at.line))
             if len(out) > most:
-                raise Unreadable(f"{at.file}'s macros expand to more than {most} tokens")
+                raise Unreadable(
+                    Message("{file}'s macros expand to more than {most} tokens", file=at.file, most=most)
+                )
             return
         for inner in body[0]:
             put(inner, depth + 1, using | {token.text}, at)

@@ -9,6 +9,7 @@ program from running the reader for long.
 
 from __future__ import annotations
 
+from grader.i18n import N_, Message
 from grader.submission.cpp.evaluate import Evaluator, TooComplex
 from grader.submission.cpp.state import Flow, State, join, join_values, place
 from grader.submission.cpp.syntax import (
@@ -62,7 +63,9 @@ class Machine(Evaluator):
             return None
         if isinstance(stmt, Return):
             value = (
-                Unknown("returns nothing") if stmt.value is None else self.eval(stmt.value, state, stmt.where)
+                Unknown(N_("returns nothing"))
+                if stmt.value is None
+                else self.eval(stmt.value, state, stmt.where)
             )
             flow.returns.append((state, value))
             return None
@@ -81,7 +84,7 @@ class Machine(Evaluator):
         return state
 
     def _unparsed(self, stmt: Unparsed, state: State) -> None:
-        why = f"{place(stmt.where)} cannot be read ({stmt.why})"
+        why = Message("{where} cannot be read ({why})", where=place(stmt.where), why=stmt.why)
         for name in stmt.names:
             for scope in (*state.scopes, state.members, state.globals):
                 if name in scope:
@@ -113,7 +116,9 @@ class Machine(Evaluator):
             )
             holds = True if test is None else truth(test)
             if stmt.ranged or holds is None or count == MAX_ITERATIONS:
-                why = f"it changes in a loop at {place(stmt.where)} whose count cannot be told"
+                why = Message(
+                    "it changes in a loop at {where} whose count cannot be told", where=place(stmt.where)
+                )
                 once = self._iteration(stmt, state.copy(), inner, depth + 1)
                 exits.append(join([state, *([once] if once else []), *inner.breaks], why))  # type: ignore[misc]
                 inner.breaks = []
@@ -128,7 +133,11 @@ class Machine(Evaluator):
         for s in (*exits, *(inner.breaks or [])):
             s.truncate(depth)
         alive = [*exits, *(inner.breaks or [])]
-        return join(alive, f"it depends on how the loop at {place(stmt.where)} ends") if alive else None
+        return (
+            join(alive, Message("it depends on how the loop at {where} ends", where=place(stmt.where)))
+            if alive
+            else None
+        )
 
     def _iteration(self, stmt: Loop, state: State, inner: Flow, depth: int) -> State | None:
         after = self.run(stmt.body, state, inner)
@@ -136,7 +145,9 @@ class Machine(Evaluator):
         inner.continues = []
         if not paths:
             return None
-        state = join(paths, f"it depends on a path through the loop at {place(stmt.where)}")
+        state = join(
+            paths, Message("it depends on a path through the loop at {where}", where=place(stmt.where))
+        )
         for expr in stmt.step:
             self.eval(expr, state, stmt.where)
         return state
@@ -180,7 +191,9 @@ class Machine(Evaluator):
         build) are both followed and joined, so that only what they agree on is known."""
         self.depth += 1
         if self.depth > MAX_DEPTH:
-            raise TooComplex(f"calls nest more than {MAX_DEPTH} deep at {place(where)}")
+            raise TooComplex(
+                Message("calls nest more than {most} deep at {where}", most=MAX_DEPTH, where=place(where))
+            )
         saved_scopes, saved_types = state.scopes, self.local_types
         ends: list[State] = []
         results: list[Value] = []
@@ -190,7 +203,7 @@ class Machine(Evaluator):
             self.local_types = {p.name: p.type for p in function.params if p.name}
             flow = Flow([])
             end = self.block(function.body.body, start, flow)
-            finished = [(end, Unknown(f"{function.name} returns nothing"))] if end else []
+            finished = [(end, Unknown(Message("{name} returns nothing", name=function.name)))] if end else []
             self.local_types = saved_types
             for path, value in finished + flow.returns:
                 self._back_in_caller(function, exprs, path, saved_scopes, where)
@@ -198,10 +211,14 @@ class Machine(Evaluator):
                 results.append(value)
         self.depth -= 1
         if len(functions) > 1:
-            twice = " and ".join(place(f.where) for f in functions[:2])
-            why = f"{functions[0].name} is defined twice ({twice})"
+            why = Message(
+                "{name} is defined twice ({first} and {second})",
+                name=functions[0].name,
+                first=place(functions[0].where),
+                second=place(functions[1].where),
+            )
         else:
-            why = f"it depends on the path taken through {functions[0].name}"
+            why = Message("it depends on the path taken through {name}", name=functions[0].name)
         if ends:
             state.become(join(ends, why))
         else:
@@ -213,7 +230,11 @@ class Machine(Evaluator):
         params: dict[str, Value] = {}
         for i, p in enumerate(function.params):
             if p.name is not None:
-                value = args[i] if i < len(args) else Unknown(f"{p.name} takes its default value")
+                value = (
+                    args[i]
+                    if i < len(args)
+                    else Unknown(Message("{name} takes its default value", name=p.name))
+                )
                 params[p.name] = converted(value, p.type)
         return params
 
@@ -228,7 +249,9 @@ class Machine(Evaluator):
         """`path` back in the caller's scopes, where reference parameters (`glm::vec3 &pos`)
         change the variables passed."""
         refs = [(p.name, e) for p, e in zip(function.params, exprs, strict=False) if p.ref and p.name]
-        values = [path.scopes[0].get(name, Unknown(f"{name} is never set")) for name, _ in refs]
+        values = [
+            path.scopes[0].get(name, Unknown(Message("{name} is never set", name=name))) for name, _ in refs
+        ]
         path.scopes = [dict(s) for s in caller]
         for (_, expr), value in zip(refs, values, strict=True):
             self.assign(expr, value, path, where)

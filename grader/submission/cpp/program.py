@@ -7,6 +7,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from grader.errors import said
+from grader.i18n import Message
 from grader.submission.cpp.lexer import Token, Unreadable, decode, expand, lex
 from grader.submission.cpp.syntax import Decl
 from grader.submission.cpp.units import ClassInfo, Function, parse_unit
@@ -84,7 +86,7 @@ def read_program(sources: Mapping[str, bytes], max_bytes: int) -> Program:
         try:
             result = lex(decode(sources[path], path, max_bytes), path, shared)
         except Unreadable as exc:
-            program.problems.append(str(exc))
+            program.problems.append(said(exc))
             continue
         defines = shared if path in headers else dict(shared)
         for name, (body, line) in result.defines.items():
@@ -95,7 +97,7 @@ def read_program(sources: Mapping[str, bytes], max_bytes: int) -> Program:
         try:
             unit = parse_unit(expand(tokens, usable))
         except Unreadable as exc:
-            program.problems.append(str(exc))
+            program.problems.append(said(exc))
             continue
         _add(program, unit.classes, unit.functions, unit.globals)
     return program
@@ -107,7 +109,12 @@ def _define(
     """Adds a macro; one defined again with another body depends on where it is used: unknown."""
     earlier = defines.get(name)
     if earlier is not None and [t.text for t in earlier[0]] != [t.text for t in body]:
-        program.ambiguous_macros[name] = f"{name} is #defined twice, differently ({earlier[1]} and {where})"
+        program.ambiguous_macros[name] = Message(
+            "{name} is #defined twice, differently ({first} and {second})",
+            name=name,
+            first=earlier[1],
+            second=where,
+        )
     defines.setdefault(name, (body, where))
 
 

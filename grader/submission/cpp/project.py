@@ -10,6 +10,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import PurePosixPath
 
+from grader.errors import said
+from grader.i18n import N_, Message
 from grader.submission.cpp.lexer import Unreadable, decode, lex
 from grader.submission.cpp.program import read_program
 from grader.submission.cpp.reading import Reading, guess_role, read
@@ -59,7 +61,9 @@ def find_projects(files: Mapping[str, bytes], max_bytes: int, problems: list[str
                 roots.append(_folder(path))
     roots = sorted(set(roots), key=lambda r: (r.count("/"), r))
     if len(roots) > MAX_PROJECTS:
-        problems.append(f"more than {MAX_PROJECTS} Qt projects: the C++ of the others is not read")
+        problems.append(
+            Message("more than {most} Qt projects: the C++ of the others is not read", most=MAX_PROJECTS)
+        )
         roots = roots[:MAX_PROJECTS]
     return [_project(root, files, max_bytes) for root in roots]
 
@@ -79,7 +83,7 @@ def _project(root: str, files: Mapping[str, bytes], max_bytes: int) -> Project:
     problems.extend(program.problems)
     reading = read(program)
     label = next((s for s in sources if s.lower().endswith("myglwidget.cpp")), None)
-    label = label or next((s for s in sources if s.lower().endswith(".cpp")), root or "the C++ program")
+    label = label or next((s for s in sources if s.lower().endswith(".cpp")), root or N_("the C++ program"))
     loaded = tuple(dict.fromkeys(p for s in reading.shaders if (p := _shader(root, s, files)) is not None))
     return Project(root, label, sources, reading, loaded, tuple(problems))
 
@@ -92,7 +96,7 @@ def _sources(root: str, files: Mapping[str, bytes], max_bytes: int, problems: li
         try:
             text = decode(files[pro], pro, max_bytes)
         except Unreadable as exc:
-            problems.append(str(exc))
+            problems.append(said(exc))
             continue
         for match in _LISTED.finditer(text.replace("\\\n", " ")):
             for word in match[2].split():
@@ -103,7 +107,11 @@ def _sources(root: str, files: Mapping[str, bytes], max_bytes: int, problems: li
                 if path in files:
                     listed.append(path)
                 else:
-                    problems.append(f"{pro} lists {word}, which is not in the submission")
+                    problems.append(
+                        Message(
+                            "{project} lists {file}, which is not in the submission", project=pro, file=word
+                        )
+                    )
     if listed:
         return tuple(dict.fromkeys(listed))
     return tuple(p for p in sorted(files) if _folder(p) == root and is_widget_source(p))

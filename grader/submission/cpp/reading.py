@@ -21,6 +21,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from grader.errors import said
+from grader.i18n import N_, Joined, Message
 from grader.submission.cpp.calls import resolve
 from grader.submission.cpp.evaluate import TooComplex, key_code
 from grader.submission.cpp.machine import Machine
@@ -82,14 +84,14 @@ def read(program: Program) -> Reading:
     widget = program.widget()
     if widget is None:
         for key in _ALL:
-            reading.fail(key, "no widget class with initializeGL, paintGL or keyPressEvent was found")
+            reading.fail(key, N_("no widget class with initializeGL, paintGL or keyPressEvent was found"))
         return reading
     machine = Machine(program, widget)
     try:
         start = _started(machine)
     except TooComplex as exc:
         for key in _ALL:
-            reading.fail(key, str(exc))
+            reading.fail(key, said(exc))
         return reading
     reading.shaders = tuple(sorted(k[1] for k in start.gl if isinstance(k, tuple) and k[0] == "shader"))
     _material(start, reading, sorted(machine.missing))
@@ -114,7 +116,7 @@ def _started(machine: Machine) -> State:
         if not constructors:
             continue
         ctor = next((c for c in constructors if len(c.params) == 1), constructors[0])
-        args: list[Value] = [Unknown("the parent widget")] * len(ctor.params)
+        args: list[Value] = [Unknown(N_("the parent widget"))] * len(ctor.params)
         state.scopes = [machine.bind(ctor, args)]
         for name, exprs in ctor.inits:  # `: step(0.1f)`; the base classes are built already
             if name not in machine.chain and name not in program.external_bases(machine.widget):
@@ -145,11 +147,11 @@ def _presses(machine: Machine, start: State, key: str) -> list[State] | Unknown 
         after = states[-1].copy()
         try:
             if not _call(machine, "keyPressEvent", [Event(key_code(key))], after):
-                return "the program has no keyPressEvent"
+                return N_("the program has no keyPressEvent")
             _call(machine, "paintGL", [], after)
         except TooComplex as exc:
             if len(states) == 1:
-                return Unknown(str(exc))
+                return Unknown(said(exc))
             break
         states.append(after)
     return states
@@ -163,7 +165,7 @@ def _changed(before: State, after: State) -> list[str]:
     for key in dict.fromkeys([*before.gl, *after.gl]):
         uniform = isinstance(key, tuple) and key[0] == "uniform"
         if uniform and not _same(before.gl.get(key), after.gl.get(key)):
-            names.append(f"uniform {key[1]}")  # type: ignore[index]
+            names.append(Message("uniform {name}", name=key[1]))  # type: ignore[index]
     return names
 
 
@@ -181,6 +183,14 @@ def guess_role(name: str) -> str | None:
     if "col" in low:
         return "light_color"
     return None
+
+
+_ROLE_WORDS = {
+    "light_position": N_("the light position"),
+    "light_color": N_("the light color"),
+    "ambient_light": N_("the ambient light"),
+}
+"""A role as a note names it (the words of its key)."""
 
 
 def _roles(start: State, presses: dict[str, Any], reading: Reading) -> dict[str, str]:
@@ -204,20 +214,27 @@ def _roles(start: State, presses: dict[str, Any], reading: Reading) -> dict[str,
             by_role.setdefault(role, []).append(name)
         else:
             reading.notes.append(
-                f"whether the uniform {name} is the light's position, colour or ambient cannot be told"
+                Message(
+                    "whether the uniform {name} is the light's position, colour or ambient cannot be told",
+                    name=name,
+                )
             )
     chosen: dict[str, str] = {}
     for role, names in by_role.items():
         if len(names) == 1:
             chosen[role] = names[0]
         else:
-            reading.notes.append(f"the {role.replace('_', ' ')} could be any of {', '.join(names)}")
+            reading.notes.append(
+                Message("{role} could be any of {names}", role=_ROLE_WORDS[role], names=", ".join(names))
+            )
     if not chosen:
         lost = start.gl.get(("uniform", "?"))
         if isinstance(lost, Unknown):
             reading.fail("uniform_names", lost.why)
         else:
-            reading.unread["uniform_names"] = "the program sets no light uniform (posFocus, colorFocus, ...)"
+            reading.unread["uniform_names"] = N_(
+                "the program sets no light uniform (posFocus, colorFocus, ...)"
+            )
         return chosen
     reading.values["uniform_names"] = {r: chosen[r] for r in ROLES if r in chosen}
     sent = [start.gl.get(("sent", name)) for name in chosen.values()]
@@ -231,7 +248,7 @@ def _light(start: State, roles: dict[str, str], reading: Reading) -> None:
     name = roles.get("light_position")
     if name is None:
         for key in ("light_position", "light_position_space"):
-            reading.unread[key] = "the program sets no light position uniform"
+            reading.unread[key] = N_("the program sets no light position uniform")
     else:
         value = start.gl[("uniform", name)]
         position = value.vec if isinstance(value, Moved) else value
@@ -241,7 +258,11 @@ def _light(start: State, roles: dict[str, str], reading: Reading) -> None:
                 reading.values["light_position_space"] = "SCO"
                 reading.read_from["light_position_space"] = places(value.at)
             else:
-                why = f"{name} is sent times {describe(value.mat)}, not the view matrix the program sends"
+                why = Message(
+                    "{name} is sent times {matrix}, not the view matrix the program sends",
+                    name=name,
+                    matrix=describe(value.mat),
+                )
                 reading.fail("light_position_space", why)
         elif isinstance(value, Vec) and isinstance(sent, Loc):
             reading.values["light_position_space"] = "SCA"  # sent as it is: the shader must move it
@@ -249,7 +270,7 @@ def _light(start: State, roles: dict[str, str], reading: Reading) -> None:
         _vector(reading, "light_position", position, name)
     colour = roles.get("light_color")
     if colour is None:
-        reading.unread["light_color"] = "the program sets no light colour uniform"
+        reading.unread["light_color"] = N_("the program sets no light colour uniform")
     else:
         _vector(reading, "light_color", start.gl[("uniform", colour)], colour)
 
@@ -281,11 +302,11 @@ def _lanes(value: Value, name: str) -> tuple[float, float, float] | Unknown:
     if isinstance(value, Unknown):
         return value
     if not isinstance(value, Vec) or len(value.xs) < 3:
-        return Unknown(f"{name} is set to {describe(value)}, not a vector")
+        return Unknown(Message("{name} is set to {value}, not a vector", name=name, value=describe(value)))
     if any(math.isnan(x) for x in value.xs[:3]):
-        return Unknown(f"{name} is sent with a lane that is never set")
+        return Unknown(Message("{name} is sent with a lane that is never set", name=name))
     if not all(math.isfinite(x) for x in value.xs[:3]):
-        return Unknown(f"{name} is sent with a number too large")
+        return Unknown(Message("{name} is sent with a number too large", name=name))
     return (value.xs[0], value.xs[1], value.xs[2])
 
 
@@ -307,13 +328,15 @@ def _keys(presses: dict[str, Any], position: str | None, reading: Reading) -> No
             idle.append(key)
             continue
         if position is None:
-            what = ", ".join(changed[:3])
-            reading.unread["key_moves"] = f"{key} changes {what} but the program sends no light position"
+            what = Joined(", ", changed[:3])
+            reading.unread["key_moves"] = Message(
+                "{key} changes {what} but the program sends no light position", key=key, what=what
+            )
             return
         lights = [_lanes(s.gl.get(("uniform", position), Unknown("")), position) for s in states]
         if isinstance(lights[0], Unknown) or isinstance(lights[1], Unknown):
             why = lights[0].why if isinstance(lights[0], Unknown) else lights[1].why  # type: ignore[union-attr]
-            reading.fail("key_moves", f"after {key}: {why}")
+            reading.fail("key_moves", Message("after {key}: {why}", key=key, why=why))
             return
         moves[key] = _minus(lights[1], lights[0])
         value = states[1].gl[("uniform", position)]
@@ -321,19 +344,29 @@ def _keys(presses: dict[str, Any], position: str | None, reading: Reading) -> No
         where[key] = places(at_of(value) - before) or places(at_of(value))
         if not any(moves[key]):
             reading.notes.append(
-                f"{key} changes {', '.join(changed[:3])} but the {position} the shader gets stays "
-                f"{_shown(lights[0])}: send it again after the change, or in paintGL"
+                Message(
+                    "{key} changes {what} but the {uniform} the shader gets stays {value}: send it again "
+                    "after the change, or in paintGL",
+                    key=key,
+                    what=Joined(", ", changed[:3]),
+                    uniform=position,
+                    value=_shown(lights[0]),
+                )
             )
         _stops(key, lights, moves[key], reading)
     if len(idle) == 2:
-        reading.unread["key_moves"] = "pressing K or L changes nothing (no case for Qt::Key_K or Qt::Key_L)"
+        reading.unread["key_moves"] = N_(
+            "pressing K or L changes nothing (no case for Qt::Key_K or Qt::Key_L)"
+        )
         return
     if all(not any(m) for m in moves.values()):
-        reading.unread["key_moves"] = f"K and L never change the {position} sent to the shader"
+        reading.unread["key_moves"] = Message(
+            "K and L never change the {uniform} sent to the shader", uniform=position
+        )
         return
     for key in idle:
         moves[key] = (0.0, 0.0, 0.0)
-        reading.notes.append(f"pressing {key} changes nothing")
+        reading.notes.append(Message("pressing {key} changes nothing", key=key))
     reading.values["key_moves"] = {k: list(moves[k]) for k in "KL"}
     reading.read_from["key_moves"] = "; ".join(f"{k}: {where[k]}" for k in "KL" if k in where)
 
@@ -343,13 +376,24 @@ def _stops(key: str, lights: list[Any], first: tuple[float, ...], reading: Readi
     for i in range(1, len(lights) - 1):
         now, after = lights[i], lights[i + 1]
         if isinstance(now, Unknown) or isinstance(after, Unknown):
-            reading.notes.append(f"after {i} presses of {key} the light position cannot be followed")
+            reading.notes.append(
+                Message(
+                    "after {count} presses of {key} the light position cannot be followed", count=i, key=key
+                )
+            )
             return
         step = _minus(after, now)
         if any(abs(a - b) > _TOLERANCE for a, b in zip(step, first, strict=True)):
             reading.notes.append(
-                f"from press {i + 1} of {key} on, the light moves by {_shown(step)} instead of "
-                f"{_shown(first)} (it is at {_shown(now)}: the program limits it)"
+                Message(
+                    "from press {count} of {key} on, the light moves by {move} instead of {first} (it is at "
+                    "{now}: the program limits it)",
+                    count=i + 1,
+                    key=key,
+                    move=_shown(step),
+                    first=_shown(first),
+                    now=_shown(now),
+                )
             )
             return
 
@@ -381,16 +425,38 @@ def _material(state: State, reading: Reading, missing: list[str]) -> None:
         reading.values["floor_wall_material"] = materials[0]
         reading.read_from["floor_wall_material"] = places(frozenset().union(*(a for _, a in found)))
     elif found:
-        why = f"the program's vertex arrays have different materials: {materials}"
+        why = Message(
+            "the program's vertex arrays have different materials: {materials}", materials=str(materials)
+        )
         reading.fail("floor_wall_material", why)
     elif reasons:
         reading.fail("floor_wall_material", reasons[0])
     else:
         lost = [v.why for k, v in attribs.items() if k[1] == "?" and isinstance(v, Unknown)]
-        cause = f" ({lost[0]})" if lost else ""
-        absent = f"; {' and '.join(missing)} is not in the files read" if missing else ""
-        why = f"no vertex array of the floor (its own positions and a material) was found{cause}{absent}"
+        why = _no_floor(lost[0] if lost else None, " and ".join(missing))
         reading.fail("floor_wall_material", why)
+
+
+def _no_floor(cause: str | None, missing: str) -> str:
+    """Why no vertex array of the floor was found: what was lost, the files that are missing."""
+    if cause is not None and missing:
+        return Message(
+            "no vertex array of the floor (its own positions and a material) was found ({cause}); "
+            "{files} is not in the files read",
+            cause=cause,
+            files=missing,
+        )
+    if cause is not None:
+        return Message(
+            "no vertex array of the floor (its own positions and a material) was found ({cause})", cause=cause
+        )
+    if missing:
+        return Message(
+            "no vertex array of the floor (its own positions and a material) was found; {files} is not in "
+            "the files read",
+            files=missing,
+        )
+    return N_("no vertex array of the floor (its own positions and a material) was found")
 
 
 def _vertex_material(
@@ -401,12 +467,20 @@ def _vertex_material(
     for key, attribute in MATERIAL_ATTRIBUTES.items():
         data = _data(state, attribs.get(("attrib", vao, attribute)))
         if isinstance(data, str):
-            return material, at, f"{attribute}: {data}"
+            return material, at, Message("{attribute}: {why}", attribute=attribute, why=data)
         rows, where = data
         distinct = list(dict.fromkeys(rows))
         if len(distinct) > 1:
-            shown = " and ".join(_shown(row) for row in distinct[:2])
-            return material, at, f"the floor and wall vertices get different {attribute}: {shown}"
+            return (
+                material,
+                at,
+                Message(
+                    "the floor and wall vertices get different {attribute}: {first} and {second}",
+                    attribute=attribute,
+                    first=_shown(distinct[0]),
+                    second=_shown(distinct[1]),
+                ),
+            )
         row = distinct[0]
         material[key] = row[0] if key == "shin" else list(row)
         at = at | where
@@ -416,21 +490,21 @@ def _vertex_material(
 def _data(state: State, entry: Value | None) -> tuple[list[tuple[float, ...]], At] | str:
     """The vertices of an attribute (`size` numbers each), or why they cannot be read."""
     if entry is None:
-        return "not set"
+        return N_("not set")
     if not isinstance(entry, Arr):
-        return entry.why if isinstance(entry, Unknown) else "not set"
+        return entry.why if isinstance(entry, Unknown) else N_("not set")
     buffer, size = entry.items
     data = state.gl.get(("buffer", buffer.x)) if isinstance(buffer, Num) else None
     if data is None or not isinstance(size, Num) or size.x < 1:
-        return "its buffer is never filled"
+        return N_("its buffer is never filled")
     numbers = flat(data)
     if isinstance(numbers, Unknown):
         return numbers.why
     n = int(size.x)
     if any(math.isnan(x) for x in numbers):
-        return "it is fed a vector that is never set"
+        return N_("it is fed a vector that is never set")
     if not numbers or len(numbers) % n:
-        return f"its {len(numbers)} numbers are not whole vertices of {n}"
+        return Message("its {count} numbers are not whole vertices of {size}", count=len(numbers), size=n)
     return [tuple(numbers[i : i + n]) for i in range(0, len(numbers), n)], at_of(data)
 
 

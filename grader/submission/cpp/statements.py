@@ -4,6 +4,8 @@ is skipped to its `;` (or its block) and kept as `Unparsed` without disturbing t
 
 from __future__ import annotations
 
+from grader.errors import said
+from grader.i18n import Message
 from grader.submission.cpp.syntax import (
     BUILTIN_TYPES,
     KEYWORDS,
@@ -35,7 +37,7 @@ class Statements(Parser):
         start = self.pos
         end = self.partner[self.pos] if self.at("{") else -1
         if end < 0:
-            raise ParseError(f"expected a block at line {self.peek().line}")
+            raise ParseError(Message("expected a block at line {line}", line=self.peek().line))
         self.pos += 1
         body = []
         while self.pos < end:
@@ -49,11 +51,13 @@ class Statements(Parser):
         try:
             stmt = self._statement()
             if self.pos > end:
-                raise ParseError(f"a statement runs past its block at line {self.tokens[start].line}")
+                raise ParseError(
+                    Message("a statement runs past its block at line {line}", line=self.tokens[start].line)
+                )
             return stmt
         except ParseError as exc:
             self.depth = depth
-            return self._recover(start, end, str(exc))
+            return self._recover(start, end, said(exc))
 
     def _recover(self, start: int, end: int, why: str) -> Unparsed:
         self.pos = start
@@ -136,7 +140,7 @@ class Statements(Parser):
         start = self.pos
         self.pos += 1
         if not self.at("("):
-            raise ParseError(f"expected '(' after for at line {self.peek().line}")
+            raise ParseError(Message("expected '(' after for at line {line}", line=self.peek().line))
         close = self.partner[self.pos]
         inside = self.tokens[self.pos + 1 : close] if close > 0 else []
         colon = next((t for t in inside if t.text in (":", ";") and t.kind == "op"), None)
@@ -272,7 +276,7 @@ class Statements(Parser):
             self.pos += 1
         token = self.next()
         if token.kind != "id":
-            raise ParseError(f"expected a name at line {token.line}")
+            raise ParseError(Message("expected a name at line {line}", line=token.line))
         name = token.text
         while self.at("::") and self.peek(1).kind == "id":  # `const float MyGLWidget::STEP = 0.1f;`
             name = self.peek(1).text

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from grader.i18n import N_, Message
 from grader.submission.cpp.lexer import Token
 
 Where = tuple[str, int, int]
@@ -292,14 +293,23 @@ class Parser:
     def expect(self, text: str) -> None:
         if not self.at(text):
             token = self.peek()
-            raise ParseError(f"expected {text!r} at line {token.line}, found {token.text!r}")
+            raise ParseError(
+                Message(
+                    "expected {text} at line {line}, found {found}",
+                    text=repr(text),
+                    line=token.line,
+                    found=repr(token.text),
+                )
+            )
         self.pos += 1
 
     def skip_group(self) -> None:
         """Past the bracketed group that starts here."""
         end = self.partner[self.pos] if self.pos < len(self.tokens) else -1
         if end < 0:
-            raise ParseError(f"unmatched {self.peek().text!r} at line {self.peek().line}")
+            raise ParseError(
+                Message("unmatched {text} at line {line}", text=repr(self.peek().text), line=self.peek().line)
+            )
         self.pos = end + 1
 
     def where(self, start: int) -> Where:
@@ -310,7 +320,9 @@ class Parser:
     def deeper(self) -> None:
         self.depth += 1
         if self.depth > MAX_DEPTH:
-            raise ParseError(f"nested more than {MAX_DEPTH} deep at line {self.peek().line}")
+            raise ParseError(
+                Message("nested more than {most} deep at line {line}", most=MAX_DEPTH, line=self.peek().line)
+            )
 
     # -- expressions -------------------------------------------------------------------------
 
@@ -388,12 +400,12 @@ class Parser:
             elif text == ">>":
                 depth -= 2
             elif self.tokens[i].kind not in ("id", "num") and text not in ("::", ",", "*", "&"):
-                raise ParseError(f"not template arguments at line {self.tokens[i].line}")
+                raise ParseError(Message("not template arguments at line {line}", line=self.tokens[i].line))
             i += 1
             if depth <= 0:
                 self.pos = i
                 return
-        raise ParseError(f"unclosed template arguments at line {self.peek().line}")
+        raise ParseError(Message("unclosed template arguments at line {line}", line=self.peek().line))
 
     def template_ahead(self) -> bool:
         """Whether `<...>(` follows: `std::max<float>(a, b)`, not a comparison."""
@@ -438,10 +450,10 @@ class Parser:
                     self.pos += 1
             if self.at("{"):
                 self.skip_group()
-            return Opaque("a lambda")
+            return Opaque(N_("a lambda"))
         if token.text == "::":
             return self._named(self.next())
-        raise ParseError(f"unexpected {token.text!r} at line {token.line}")
+        raise ParseError(Message("unexpected {text} at line {line}", text=repr(token.text), line=token.line))
 
     def _named(self, token: Token) -> Expr:
         word = token.text
@@ -458,7 +470,7 @@ class Parser:
             self.expect(")")
             return Cast(type_text, inner)
         if word in KEYWORDS and word != "this":
-            raise ParseError(f"unexpected {word!r} at line {token.line}")
+            raise ParseError(Message("unexpected {text} at line {line}", text=repr(word), line=token.line))
         parts = [word]
         while self.at("::") and self.peek(1).kind == "id":
             parts.append(self.peek(1).text)
@@ -497,7 +509,7 @@ class Parser:
                     self.pos += 1
                 name = self.next()
                 if name.kind != "id":
-                    raise ParseError(f"expected a member name at line {name.line}")
+                    raise ParseError(Message("expected a member name at line {line}", line=name.line))
                 expr = Member(expr, name.text)
             elif text in ("++", "--"):
                 self.pos += 1

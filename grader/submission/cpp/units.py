@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from grader.i18n import N_, Message
 from grader.submission.cpp.lexer import Token
 from grader.submission.cpp.statements import Statements
 from grader.submission.cpp.syntax import BUILTIN_TYPES, KEYWORDS, Block, Decl, Expr, ParseError, Where
@@ -102,7 +103,7 @@ class _Units(Statements):
             if self.at("{"):
                 close = self.partner[self.pos]
                 if close < 0:
-                    raise ParseError("an unclosed namespace")
+                    raise ParseError(N_("an unclosed namespace"))
                 self.pos += 1
                 self.items(close, unit, cls)
                 self.pos = close + 1
@@ -184,7 +185,7 @@ class _Units(Statements):
                     name = self.next().text
                 opener = self.next().text
                 if opener not in ("(", "{"):
-                    raise ParseError(f"an odd initializer list at line {self.peek().line}")
+                    raise ParseError(Message("an odd initializer list at line {line}", line=self.peek().line))
                 inits.append((name, self.arguments(")" if opener == "(" else "}")))
                 if self.at(","):
                     self.pos += 1
@@ -214,7 +215,7 @@ class _Units(Statements):
             return
         close = self.partner[self.pos]
         if close < 0:
-            raise ParseError("an unclosed class")
+            raise ParseError(N_("an unclosed class"))
         info = ClassInfo(names[-1], tuple(bases), self.where(start))
         self.pos += 1
         self.items(close, unit, info)

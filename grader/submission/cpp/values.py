@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+from grader.i18n import N_, Message
 from grader.submission.cpp.syntax import Where
 
 At = frozenset[Where]
@@ -135,7 +136,7 @@ def flat(v: Value) -> list[float] | Unknown:
                 return part
             out.extend(part)
         return out
-    return v if isinstance(v, Unknown) else Unknown(f"not numbers: {describe(v)}")
+    return v if isinstance(v, Unknown) else Unknown(Message("not numbers: {value}", value=describe(v)))
 
 
 def describe(v: Value) -> str:
@@ -147,19 +148,19 @@ def describe(v: Value) -> str:
     if isinstance(v, Text):
         return repr(v.s)
     if isinstance(v, Mat):
-        return f"the matrix {v.name}" if v.name else "a matrix"
+        return Message("the matrix {name}", name=v.name) if v.name else N_("a matrix")
     if isinstance(v, Arr):
-        return f"an array of {len(v.items)}"
+        return Message("an array of {count}", count=len(v.items))
     if isinstance(v, Loc):
-        return f"the location of {v.name}"
+        return Message("the location of {name}", name=v.name)
     return type(v).__name__.lower()
 
 
 def _finite(x: float, at: At, integer: bool = False) -> Num | Unknown:
     if math.isnan(x):
-        return Unknown("a vector lane that is never set")  # only unset lanes hold NaN
+        return Unknown(N_("a vector lane that is never set"))  # only unset lanes hold NaN
     if not math.isfinite(x):
-        return Unknown("a number too large")
+        return Unknown(N_("a number too large"))
     return Num(float(int(x)) if integer else x, integer, at)
 
 
@@ -187,13 +188,20 @@ def arithmetic(op: str, a: Value, b: Value, at: At) -> Value:
         if len(xs) != len(ys):
             xs, ys = (xs * len(ys), ys) if len(xs) == 1 else (xs, ys * len(xs))
         if len(xs) != len(ys):
-            return Unknown(f"vectors of different sizes: {describe(a)} {op} {describe(b)}")
+            return Unknown(
+                Message(
+                    "vectors of different sizes: {left} {op} {right}",
+                    left=describe(a),
+                    op=op,
+                    right=describe(b),
+                )
+            )
         lanes = [_scalar(op, Num(x), Num(y), where) for x, y in zip(xs, ys, strict=True)]
         bad = next((lane for lane in lanes if isinstance(lane, Unknown)), None)
         return bad if bad is not None else Vec(tuple(lane.x for lane in lanes), where)  # type: ignore[union-attr]
     if isinstance(a, Num | Vec) and isinstance(b, Num | Vec) and op in ("==", "!="):
         return Num(float((_lanes(a) == _lanes(b)) == (op == "==")), True, where)
-    return Unknown(f"{describe(a)} {op} {describe(b)} is not followed")
+    return Unknown(Message("{left} {op} {right} is not followed", left=describe(a), op=op, right=describe(b)))
 
 
 def _lanes(v: Num | Vec) -> list[float]:
@@ -204,7 +212,7 @@ def _scalar(op: str, a: Num, b: Num, at: At) -> Value:
     integer = a.integer and b.integer
     x, y = a.x, b.x
     if op in ("/", "%") and y == 0:
-        return Unknown("a division by zero")
+        return Unknown(N_("a division by zero"))
     if op == "/" and integer:
         return _finite(math.trunc(x / y), at, True)
     if op == "%":
@@ -222,7 +230,7 @@ def _scalar(op: str, a: Num, b: Num, at: At) -> Value:
         "!=": lambda: float(x != y),
     }
     if op not in compute:
-        return Unknown(f"the operator {op} is not followed")
+        return Unknown(Message("the operator {op} is not followed", op=op))
     comparison = op in ("<", ">", "<=", ">=", "==", "!=")
     return _finite(compute[op](), at, integer or comparison)
 
@@ -277,20 +285,20 @@ def vector(size: int, args: Sequence[Value], at: At) -> Value:
         if len(args) == 1 or (len(args) == 2 and args[0] is moved[0] and isinstance(args[1], Num)):
             inner = vector(size, [moved[0].vec, *args[1:]], at)
             return Moved(moved[0].mat, inner, moved[0].at) if isinstance(inner, Vec) else inner
-        return Unknown("a transformed vector mixed with others")
+        return Unknown(N_("a transformed vector mixed with others"))
     lanes: list[float] = []
     where = at
     for a in args:
         if isinstance(a, Unknown):
             return a
         if not isinstance(a, Num | Vec):
-            return Unknown(f"glm::vec{size} of {describe(a)}")
+            return Unknown(Message("glm::vec{size} of {value}", size=str(size), value=describe(a)))
         lanes.extend(_lanes(a))
         where = where | a.at
     if len(lanes) == 1:
         lanes = lanes * size
     if len(lanes) < size:
-        return Unknown(f"glm::vec{size} of {len(lanes)} numbers")
+        return Unknown(Message("glm::vec{size} of {count} numbers", size=str(size), count=len(lanes)))
     return Vec(tuple(lanes[:size]), where)
 
 
@@ -307,7 +315,7 @@ def builtin(name: str, args: Sequence[Value], at: At) -> Value | None:
         return None
     arity, compute = table
     if len(args) != arity:
-        return Unknown(f"{name} with {len(args)} arguments")
+        return Unknown(Message("{name} with {count} arguments", name=name, count=len(args)))
     if name == "qBound":  # qBound(low, value, high)
         args = [args[1], args[0], args[2]]
     return _lanewise(name, compute, args, at)
@@ -316,19 +324,23 @@ def builtin(name: str, args: Sequence[Value], at: At) -> Value | None:
 def _lanewise(name: str, compute: Callable[..., float], args: Sequence[Value], at: At) -> Value:
     bad = next((a for a in args if not isinstance(a, Num | Vec)), None)
     if bad is not None:
-        return bad if isinstance(bad, Unknown) else Unknown(f"{name} of {describe(bad)}")
+        return (
+            bad
+            if isinstance(bad, Unknown)
+            else Unknown(Message("{name} of {value}", name=name, value=describe(bad)))
+        )
     numbers: list[Num | Vec] = list(args)  # type: ignore[arg-type]
     width = max(len(_lanes(a)) for a in numbers)
     lanes = [_lanes(a) * (width if len(_lanes(a)) == 1 else 1) for a in numbers]
     if any(len(lane) != width for lane in lanes):
-        return Unknown(f"{name} of vectors of different sizes")
+        return Unknown(Message("{name} of vectors of different sizes", name=name))
     where = at.union(*(a.at for a in numbers))
     try:
         out = [float(compute(*column)) for column in zip(*lanes, strict=True)]
     except (ValueError, OverflowError, ZeroDivisionError):
-        return Unknown(f"{name} outside its domain")
+        return Unknown(Message("{name} outside its domain", name=name))
     if not all(math.isfinite(x) for x in out):
-        return Unknown(f"{name} gives a number too large")
+        return Unknown(Message("{name} gives a number too large", name=name))
     integer = all(isinstance(a, Num) and a.integer for a in numbers) and name in ("min", "max", "abs")
     return Num(out[0], integer, where) if all(isinstance(a, Num) for a in numbers) else Vec(tuple(out), where)
 
