@@ -276,7 +276,7 @@ def batch(
     from tqdm import tqdm
 
     from grader.batch import ClassPages, discover_class, grade_class
-    from grader.grading.pool import WorkerPool
+    from grader.grading.forkpool import ForkPool
     from grader.report.classes import results_csv, results_json
     from grader.submit import exercise_table
 
@@ -288,8 +288,8 @@ def batch(
         raise _Usage(str(exc)) from None
     files = sum(len(s.files) for s in students)
     with (
+        ForkPool(settings, jobs) as pool,  # first: its workers fork before tqdm starts a thread
         tqdm(total=files, unit="shader", disable=not sys.stderr.isatty(), file=sys.stderr) as bar,
-        WorkerPool(settings, jobs=jobs) as pool,
     ):
         results = grade_class(students, pool, seed=seed, progress=bar.update, pages=pages)
     out.write_text(results_csv(results, sorted(exercise_table(settings))), encoding="utf-8")
@@ -311,6 +311,9 @@ def serve(host: str, port: int, workers: int | None) -> None:
     """Run the HTTP service: the upload page at /, the JSON API (/openapi.json), batch jobs.
     Configured by GRADER_TOKEN, GRADER_DATA_DIR, GRADER_DB_URL, GRADER_WORKERS, GRADER_QUEUE_SIZE,
     GRADER_CLIENT_QUEUE_SIZE and the others in docs/service.md."""
+    from grader.grading.worker import start_fork_server
+
+    start_fork_server()  # its workers' imports, beside this process's import of the service's stack
     from grader.service.app import ServiceSettings
     from grader.service.app import serve as run_service
 

@@ -28,6 +28,6 @@ def test_each_cold_row_is_against_the_naive_grader_or_the_class_floor():
         measured[f"cold_{key}_s"] = 0.5
     measured |= {"cold_one_exercise_kb": 160 * 1024, "cold_class_s": 1.08, "cold_class_floor_s": 0.54}
     rows = cold_rows(measured)
-    assert len(rows) == 6 and "| 250 ms = 1.00x the naive grader, 128 MB peak |" in rows[0]
+    assert len(rows) == 7 and "| 250 ms = 1.00x the naive grader, 128 MB peak |" in rows[0]
     assert "| 500 ms = 2.00x the naive grader, 160 MB peak | <= 0.8x naive (0.5x) |" in rows[1]
     assert "1080 ms = 2.00x the floor (540 ms" in rows[-1]

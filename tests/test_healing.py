@@ -28,18 +28,21 @@ SHADER = (REFERENCES / "ex1.vert").read_bytes()
 
 
 def workers_of(server: Server) -> list[int]:
-    """The service's worker processes: its children that multiprocessing spawned (not its
-    resource tracker), found in /proc."""
-    found = []
+    """The service's worker processes, found in /proc: the children of its fork server (or,
+    where there is none, the children multiprocessing spawned; not its resource tracker)."""
+    children: dict[int, list[tuple[int, bytes]]] = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
             parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
             command = (stat.parent / "cmdline").read_bytes()
         except (OSError, IndexError, ValueError):
             continue
-        if parent == server.process.pid and b"spawn_main" in command:
-            found.append(int(stat.parent.name))
-    return found
+        children.setdefault(parent, []).append((int(stat.parent.name), command))
+    mine = children.get(server.process.pid, [])
+    servers = [pid for pid, command in mine if b"forkserver" in command]
+    if servers:
+        return [pid for fork_server in servers for pid, _ in children.get(fork_server, [])]
+    return [pid for pid, command in mine if b"spawn_main" in command]
 
 
 def grade(url: str, data: bytes = SHADER, via: httpx.Client | None = None, **options: Any) -> httpx.Response:

@@ -129,3 +129,13 @@ def test_a_killed_child_is_an_error_exit_3_and_the_next_shader_is_graded_in_a_ne
     assert (first["file"], first["status"], first["score"]) == ("ex1.vert", "error", None)  # no grade
     assert "worker died (exit code -9)" in first["findings"][0]["message"]
     assert (second["file"], second["status"], second["score"]) == ("ex2.vert", "graded", 10)
+
+
+def test_grading_a_shader_that_passes_imports_no_scipy():
+    # scipy is for the diagnosis' fits, which only a shader that loses points needs.
+    statement = (
+        "from grader import Grader, decode_source; g = Grader(); "
+        "[g.grade(decode_source(open(f'reference_shaders/ex{n}.vert', 'rb').read(), 'a.vert'), [n]) "
+        "for n in range(1, 7)]"
+    )
+    assert not [m for m in _loaded(statement) if m.split(".")[0] == "scipy"]

@@ -6,6 +6,7 @@ Matrices are computed the way the C++ program computes them, with glm (PyGLM) in
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
@@ -116,7 +117,11 @@ class Scene:
     _samples: dict[str, Samples] = field(default_factory=dict, init=False, compare=False, repr=False)
 
     @classmethod
-    def load(cls, scenes_dir: Path, model_path: Path | None = None) -> Scene:
+    def load(
+        cls, scenes_dir: Path, model_path: Path | None = None, read_model: Callable[[Path], Model] = read_obj
+    ) -> Scene:
+        """The scene of `scenes_dir`/scene.toml, with `model_path`'s model if given; `read_model`
+        reads the OBJ (`store.stored_model` keeps what it read on disk)."""
         path = scenes_dir / "scene.toml"
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -124,7 +129,7 @@ class Scene:
             model_file = model_path or (scenes_dir / data["model"]["path"])
             camera, light, fw, names = data["camera"], data["light"], data["floor_wall"], data["interface"]
             return cls(
-                figure=read_obj(Path(model_file)),
+                figure=read_model(Path(model_file)),
                 floor_positions=np.array(fw["floor"]["vertices"], dtype=np.float32),
                 floor_normal=_vec3(fw["floor"]["normal"]),
                 wall_positions=np.array(fw["wall"]["vertices"], dtype=np.float32),

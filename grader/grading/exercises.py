@@ -5,8 +5,8 @@ points and messages."""
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, replace
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -61,8 +61,22 @@ class Exercise:
 
 def load_exercise(path: Path, reference_dir: Path) -> Exercise:
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: {exc}") from exc
+    exercise = replace(_parsed(path, reference_dir, text))  # a copy: its reference read afresh
+    if not exercise.reference.is_file():
+        raise SceneError(f"{path}: reference shader {exercise.reference} not found")
+    return exercise
+
+
+@lru_cache(maxsize=64)
+def _parsed(path: Path, reference_dir: Path, text: str) -> Exercise:
+    """An exercise file's content, parsed and checked once per process: a one-shot grading's
+    child, forked after the command planned the grading, finds it here."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: {exc}") from exc
     spec = validated(data, str(path))
     exercise = Exercise(
@@ -88,8 +102,6 @@ def load_exercise(path: Path, reference_dir: Path) -> Exercise:
             for c in spec.check
         ),
     )
-    if not exercise.reference.is_file():
-        raise SceneError(f"{path}: reference shader {exercise.reference} not found")
     owned = [concept for check in exercise.checks for concept in check.owns]
     twice = sorted({c for c in owned if owned.count(c) > 1})
     if twice:

@@ -12,9 +12,12 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from functools import partial
+from pathlib import Path
 from typing import Any
 
 from grader.engine.host import LightSpace, LightUniforms, find_light_uniforms
+from grader.engine.model import read_obj
 from grader.engine.protocol import CompiledProgram, Engine, ShaderBuildError
 from grader.engine.roles import ROLE_WORDS, space_hint
 from grader.engine.scene import HostState, Scene
@@ -34,6 +37,7 @@ from grader.grading.job import grading_key
 from grader.grading.mistakes import Mistake, load_mistakes
 from grader.grading.reference import LRU, ReferenceSide
 from grader.grading.scoring import exercise_result, total
+from grader.grading.store import LightingStore, stored_model
 from grader.oracle import Lighting
 from grader.report.records import (
     STATUS_COMPILE_ERROR,
@@ -57,17 +61,22 @@ VERTEX_ID_DEPENDENT = (
 
 class Grader:
     """Grades vertex shaders on the lab's exercises. Not thread-safe: one per process. `engine`
-    replaces the GL context (a fake in tests); by default one is made on first use."""
+    replaces the GL context (a fake in tests); by default one is made on first use. `cache`: a
+    folder where the oracle's lighting and the model are kept across processes (`store`)."""
 
-    def __init__(self, settings: Settings | None = None, engine: Engine[Any] | None = None) -> None:
+    def __init__(
+        self, settings: Settings | None = None, engine: Engine[Any] | None = None, cache: Path | None = None
+    ) -> None:
         self.settings = settings or Settings()
-        self.scene = Scene.load(self.settings.scenes_dir, self.settings.model_path)
+        read = read_obj if cache is None else partial(stored_model, cache)
+        self.scene = Scene.load(self.settings.scenes_dir, self.settings.model_path, read)
         self.exercises = load_exercises(self.settings.scenes_dir, self.settings.reference_dir)
         self.mistakes: tuple[Mistake, ...] = load_mistakes(
             self.settings.scenes_dir, self.settings.reference_dir
         )
         self._engine = engine
-        self.reference = ReferenceSide(self.settings, self.scene, lambda: self.gl)
+        store = LightingStore(cache, self.scene) if cache is not None else None
+        self.reference = ReferenceSide(self.settings, self.scene, lambda: self.gl, store)
         self._reports = LRU()
 
     @property

@@ -1,12 +1,12 @@
-"""The one-shot runner: the gradings of one command (`grader grade`) in one child forked from
-this process, which has made no GL context, so the child starts in milliseconds with everything
-imported, where a worker pool's spawned worker imports the grader afresh. The child is killed
-when a job runs past its limit, and a child that dies is answered as a worker pool answers it:
-a timeout or an error, never a grade. Jobs after one that ended the child go to a new child."""
+"""The one-shot runner: the gradings of one command (`grader grade`, Gradescope's run_autograder)
+in one child forked from this process, which has made no GL context, so the child starts in
+milliseconds with everything imported, where a worker pool's worker comes from a fork server
+that imports the grader first. The child is killed when a job runs past its limit, and a child
+that dies is answered as a worker pool answers it: a timeout or an error, never a grade. Jobs
+after one that ended the child go to a new child."""
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 import signal
@@ -21,6 +21,7 @@ from grader.grading.compile import bound_compiles_here
 from grader.grading.job import GradeJob
 from grader.grading.worker import (
     KILL_GRACE_S,
+    die_with,
     died_report,
     grade_job,
     grader_fault,
@@ -103,7 +104,7 @@ def _child(settings: Settings, jobs: list[GradeJob], writing: Connection, parent
     then exit without running the parent's exit handlers or flushing its buffers."""
     code = 0
     try:
-        _die_with(parent)
+        die_with(parent)
         bound_compiles_here()  # a compile past its bounds ends this child (see died_report)
         grader = start_worker(settings)
         for job in jobs:
@@ -122,18 +123,6 @@ def _child(settings: Settings, jobs: list[GradeJob], writing: Connection, parent
         code = 1
     finally:
         os._exit(code)
-
-
-def _die_with(parent: int) -> None:
-    """Ends this child when its parent ends: a command killed by its caller (a CI job's timeout)
-    must not leave a draw that never returns running for ever. Linux only."""
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-        if os.getppid() != parent:  # it ended before the prctl
-            os._exit(1)
-
-
-_PR_SET_PDEATHSIG = 1
 
 
 def _end(pid: int, wait_s: float = 2.0) -> int | None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 import math
-import multiprocessing
 import os
 import threading
 import time
@@ -38,6 +37,7 @@ from grader.grading.worker import (
     grader_fault,
     killed_report,
     start_worker,
+    worker_context,
 )
 from grader.report.records import STATUS_ERROR, Report
 from grader.settings import Settings
@@ -53,7 +53,7 @@ START_FAILURES = 3
 """Failed worker starts in a row after which the pool answers jobs at once, saying why."""
 RETRY_S = (1.0, 60.0)
 START_S = 60.0
-"""Time a new pool's workers get to start (spawn, EGL, warming) before it counts as failed."""
+"""Time a new pool's workers get to start (fork, EGL, warming) before it counts as failed."""
 """The first and the longest wait before a pool whose workers cannot start is tried again."""
 _TICK_S = 0.2
 _LATE = "No answer came from the grading worker within {:g} s, so this shader was not graded. Send it again."
@@ -268,15 +268,16 @@ class WorkerPool:
         start_failures: int = START_FAILURES,
     ) -> None:
         """`warm`: each worker, once it has started, computes the reference side of every
-        exercise, an exercise a job, while no student's job waits (worth it for a service; a batch
-        computes what its students need as they need it). `margin_s`, `start_failures`: see
+        exercise, an exercise a job, while no student's job waits and, with several workers, one
+        stays free for the next student's (worth it for a service; a batch computes what its
+        students need as they need it). `margin_s`, `start_failures`: see
         DEADLINE_MARGIN_S and START_FAILURES. `settings` is read again at each rebuild."""
         self.settings = settings
         self.kill_grace_s, self.margin_s = kill_grace_s, margin_s
         self.workers = jobs or process_cpus()
         self._max_tasks, self._start_failures = max_tasks, start_failures
         self._warm_jobs = warm_up_jobs(settings) if warm else []
-        self._context = multiprocessing.get_context("spawn")
+        self._context = worker_context()
         self._events, self._events_in = self._context.Pipe(duplex=False)
         self._lock = threading.RLock()
         self._queue = _FairQueue()
@@ -401,6 +402,9 @@ class WorkerPool:
         while self._pool is not None and not self._down and len(self._running) < self.workers:
             item = self._queue.take()
             if item is None:
+                return
+            if item.client == WARMING and 1 < self.workers <= len(self._running) + 1:
+                self._queue.put(item, first=True)  # one worker stays free for the next student
                 return
             try:
                 inner = self._pool.schedule(_run_job, args=(item.job,), timeout=limit)

@@ -19,6 +19,7 @@ from grader.engine.model import Material
 from grader.engine.protocol import CompiledProgram, Engine
 from grader.engine.scene import DRAWN, HostState, Scene
 from grader.grading.exercises import Exercise
+from grader.grading.store import LightingStore
 from grader.grading.variants import variant_states
 from grader.oracle import Lighting, evaluate
 from grader.settings import Settings
@@ -71,8 +72,10 @@ class ReferenceSide:
         settings: Settings,
         scene: Scene,
         engine: Callable[[], Engine[Any]],
+        store: LightingStore | None = None,
     ) -> None:
         self.settings = settings
+        self.store = store
         self.scene = scene
         self._engine = engine
         self._pinned: dict[str, tuple[CompiledProgram, LightUniforms]] = {}
@@ -129,11 +132,21 @@ class ReferenceSide:
         drawn, rows = self.scene.part(obj)
         whole = (canonical(state, drawn), drawn)
         if drawn == obj:
-            return self._lighting.get_or_make(whole, lambda: evaluate(self.scene, state, obj))
+            return self._lighting.get_or_make(whole, lambda: self._evaluate(whole, state))
         return self._lighting.get_or_make(
             (whole[0], obj),
-            lambda: self._lighting.get_or_make(whole, lambda: evaluate(self.scene, state, drawn)).part(rows),
+            lambda: self._lighting.get_or_make(whole, lambda: self._evaluate(whole, state)).part(rows),
         )
+
+    def _evaluate(self, key: tuple[HostState, str], state: HostState) -> Lighting:
+        """The oracle's lighting of a draw, from the disk cache where it has it."""
+        if self.store is None:
+            return evaluate(self.scene, state, key[1])
+        found = self.store.load(key, key[1])
+        if found is None:
+            found = evaluate(self.scene, state, key[1])
+            self.store.save(key, found)
+        return found
 
     def outputs(self, source: str, state: HostState, obj: str) -> tuple[np.ndarray, np.ndarray]:
         """fcolor and gl_Position of a reference or known-mistake shader, computed once."""

@@ -27,7 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from grader.errors import InvalidSetting, UsageError
-from grader.grading.pool import WorkerPool
+from grader.grading.oneshot import ForkRunner
+from grader.grading.worker import fork_is_safe
 from grader.report.formats import GRADESCOPE_VISIBILITY, gradescope_failure, to_gradescope
 from grader.report.records import SubmissionReport, format_points
 from grader.report.text import submission_text
@@ -128,8 +129,13 @@ def run_autograder(
     try:
         settings = settings or Settings.from_env()
         handed_in = HandIn.from_path(root / "submission", settings.max_source_bytes)
-        with WorkerPool(settings, jobs=1, warm=False) as pool:
-            result = grade_submission(handed_in, pool)
+        if fork_is_safe():  # as `grader grade`: one child forked from here, no worker pool
+            result = grade_submission(handed_in, ForkRunner(settings))
+        else:  # called from a process with GL or threads (tests)
+            from grader.grading.pool import WorkerPool
+
+            with WorkerPool(settings, jobs=1, warm=False) as pool:
+                result = grade_submission(handed_in, pool)
         data = to_gradescope(result, visibility=visibility) if result.gradable else _not_graded(result)
     except InvalidSetting as exc:  # the teacher's set-up, not the student's doing
         data = _failed(f"The autograder is not set up right ({exc}); tell your teacher.")

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from PIL import Image
 
 from grader.report.images import to_png
 from grader.report.records import (
@@ -149,6 +148,8 @@ def _data_url(pixels: np.ndarray) -> str:
 def _shrink(pixels: np.ndarray, factor: int) -> np.ndarray:
     if factor == 1:
         return pixels
+    from PIL import Image  # only PrairieLearn's pictures are drawn here
+
     h, w = pixels.shape[:2]
     size = (max(1, w // factor), max(1, h // factor))
     return np.asarray(Image.fromarray(pixels, "RGB").resize(size, Image.Resampling.BOX))

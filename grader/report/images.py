@@ -9,10 +9,11 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
 
 def to_png(pixels: np.ndarray) -> bytes:
+    from PIL import Image  # only where pictures are asked for: a plain grading needs no PIL
+
     buffer = io.BytesIO()
     Image.fromarray(pixels, "RGB").save(buffer, format="PNG", optimize=False)
     return buffer.getvalue()

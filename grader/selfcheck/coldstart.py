@@ -68,18 +68,27 @@ print("score", 10 if diff.max() <= 8 else 0, "mean difference", float(diff.mean(
 RUNS = 3
 
 
-def _fastest(command: list[str], runs: int, **kwargs: object) -> tuple[float, int]:
+# Runs a command and prints its wall time and peak memory: started from this small process, the
+# command's peak is its own, where one started from the bench's big process would count the
+# bench's pages it shares until it executes.
+_TIMED = """
+import os, subprocess, sys, time
+started = time.perf_counter()
+process = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL)
+_, status, usage = os.wait4(process.pid, 0)
+print(time.perf_counter() - started, usage.ru_maxrss, os.waitstatus_to_exitcode(status))
+"""
+
+
+def _fastest(command: list[str], runs: int) -> tuple[float, int]:
     """The fastest wall time of `command` over `runs` runs, and the most memory (KB of RSS) of
     any process it ran; it must exit 0."""
     best, memory = float("inf"), 0
     for _ in range(runs):
-        started = time.perf_counter()
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, **kwargs)  # type: ignore[call-overload]
-        _, status, usage = os.wait4(process.pid, 0)
-        best = min(best, time.perf_counter() - started)
-        process.returncode = os.waitstatus_to_exitcode(status)
-        assert process.returncode == 0, f"{command} exited {process.returncode}"
-        memory = max(memory, usage.ru_maxrss)
+        found = subprocess.run([sys.executable, "-c", _TIMED, *command], capture_output=True, text=True)
+        seconds, peak, status = found.stdout.split()
+        assert found.returncode == 0 and status == "0", f"{command} exited {status}: {found.stderr}"
+        best, memory = min(best, float(seconds)), max(memory, int(peak))
     return best, memory
 
 
@@ -112,14 +121,16 @@ def cold_starts(floor_s: float, runs: int = RUNS, class_size: int = 60) -> dict[
             _fresh_copy(REFERENCES / f"ex{n}.vert", root / "class" / f"student{i:02d}", f"ex{n}.vert")
         batch = _grader("batch", str(root / "class"), "--out", str(root / "class.csv"))
         found["class_s"], _ = _fastest(batch, 1)  # every run after the first would meet Mesa's cache
-        found["class_floor_s"] = class_size * floor_s / process_cpus()
-        found["first_request_s"], found["service_start_s"] = first_request(root, ex2)
+        # The floor of the warm batch's row too: its ratio is wall time per shader over it.
+        found["class_floor_s"] = class_size * floor_s
+        found["first_request_s"], found["service_start_s"], found["worker_kb"] = first_request(root, ex2)
     return found
 
 
-def first_request(root: Path, shader: Path) -> tuple[float, float]:
+def first_request(root: Path, shader: Path) -> tuple[float, float, float]:
     """`grader serve` in a fresh process: the seconds from when it accepts connections to the
-    answer of its first POST /grade, and from its launch to that answer."""
+    answer of its first POST /grade, from its launch to that answer, and the memory of each of
+    its workers once they have warmed (`worker_memory`)."""
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
@@ -140,11 +151,43 @@ def first_request(root: Path, shader: Path) -> tuple[float, float]:
         with urllib.request.urlopen(request, timeout=120) as answer:
             assert json.loads(answer.read())["status"] == "graded"
         answered = time.perf_counter()
+        memory = worker_memory(server.pid)
     finally:
         server.terminate()
         server.wait(30)
         shutil.rmtree(root / "service", ignore_errors=True)
-    return answered - listening, answered - started
+    return answered - listening, answered - started, memory
+
+
+def worker_memory(server: int, settle_s: float = 3.0) -> float:
+    """The mean proportional set size (KB, shared pages split among the processes sharing them)
+    of a service's grading workers, after `settle_s` for their warming: the leaves of its tree
+    of processes but multiprocessing's resource tracker (linux only, else 0)."""
+    time.sleep(settle_s)
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(parent, []).append(int(stat.parent.name))
+    tree, leaves = [server], []
+    while tree:
+        pid = tree.pop()
+        below = children.get(pid, [])
+        tree += below
+        if not below and pid != server:
+            leaves.append(pid)
+    sizes = []
+    for pid in leaves:
+        try:
+            if b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                continue
+            rollup = Path(f"/proc/{pid}/smaps_rollup").read_text()
+        except OSError:
+            continue
+        sizes += [float(line.split()[1]) for line in rollup.splitlines() if line.startswith("Pss:")]
+    return sum(sizes) / len(sizes) if sizes else 0.0
 
 
 def _answers(url: str) -> bool:
@@ -193,7 +236,28 @@ def cold_rows(measured: dict[str, float]) -> list[str]:
         row("cold: `grader grade` of a folder with ex1-ex6.vert, whole command", "all_six", "<= 500 ms"),
         row("cold: `grader serve`, its first POST /grade from when it listens", "first_request", "<= 500 ms"),
         row("cold: `grader serve`, from its launch to its first answer", "service_start", ""),
+        f"| cold: `grader serve`, memory per worker (proportional set size, warmed) "
+        f"| {measured.get('cold_worker_kb', 0) / 1024:.0f} MB | |",
         f"| cold: `grader batch` of a class of 60 (one exN.vert each), whole command "
         f"| {measured['cold_class_s'] * 1000:.0f} ms = {measured['cold_class_s'] / floor:.2f}x the floor "
-        f"({floor * 1000:.0f} ms: 60 floors over {process_cpus()} cores) | <= 1.5x the floor |",
+        f"({floor * 1000:.0f} ms: 60 floors, as in the warm batch's row; {process_cpus()} workers) "
+        "| <= 1.5x the floor |",
     ]
+
+
+def main() -> None:
+    """The bench's cold rows alone (`python -m grader.selfcheck.coldstart`), with the floor
+    measured first in this process, as `grader bench` measures it."""
+    from grader.grading.grader import Grader
+    from grader.selfcheck.bench import floor_seconds, load_cases
+
+    with Grader() as grader:
+        grader.warm()
+        floor = floor_seconds(grader, load_cases())
+    measured = {f"cold_{k}": v for k, v in cold_starts(floor).items()}
+    print("\n".join([f"floor per shader: {floor * 1000:.1f} ms", *cold_rows(measured)]))
+    print(json.dumps(measured))
+
+
+if __name__ == "__main__":
+    main()

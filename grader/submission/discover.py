@@ -25,22 +25,18 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import PurePosixPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from grader.errors import InvalidSubmission, InvalidWidget
-from grader.submission.cpp.project import (
-    Project,
-    declared_uniforms,
-    find_projects,
-    mismatched_uniforms,
-    owner,
-)
-from grader.submission.files import HandIn
+from grader.submission.files import HandIn, is_project_file, is_widget_source
 from grader.submission.source import decode_source
 from grader.submission.widget import WIDGET_FILE, WIDGET_KEYS, load_widget_bytes, parse_widget
+
+if TYPE_CHECKING:  # the C++ reader is imported where a submission has C++ (`_projects`)
+    from grader.submission.cpp.project import Project
 
 SKELETON_SHADER = PurePosixPath("shaders") / "basicLlumShader.vert"
 """Where the course's skeleton keeps the vertex shader the student edits."""
@@ -104,6 +100,15 @@ class Plan:
         )
 
 
+def _projects(files: Mapping[str, bytes], max_bytes: int, problems: list[str]) -> list[Project]:
+    """The submission's Qt projects; the C++ reader is imported only where there is C++ to read."""
+    if not any(is_project_file(p) or is_widget_source(p) for p in files):
+        return []
+    from grader.submission.cpp.project import find_projects
+
+    return find_projects(files, max_bytes, problems)
+
+
 def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max_source_bytes: int) -> Plan:
     """Plans `handed_in` for grading on `chosen` of the known `exercises` (all when empty)."""
     wanted = tuple(dict.fromkeys(chosen)) or tuple(sorted(exercises))
@@ -115,7 +120,7 @@ def plan(handed_in: HandIn, exercises: Sequence[int], chosen: Sequence[int], max
         return Plan((_shader(name, wanted, data, max_source_bytes),), single=True)
     problems: list[str] = []
     widget, widget_name = _widget(handed_in, problems)
-    projects = find_projects(handed_in.files, max_source_bytes, problems)
+    projects = _projects(handed_in.files, max_source_bytes, problems)
     shaders = [p for p in handed_in.files if p.lower().endswith(".vert")]
     found = _Found(shaders, exercises, problems, {p for project in projects for p in project.loaded})
     assigned: dict[str, list[int]] = {}
@@ -281,6 +286,10 @@ def _programs(
     """Each shader with the values of the Qt project it belongs to (widget.json's first), and
     where the plan's values came from."""
     sources = [given_name] if given_name else []
+    if not projects:
+        return files, sources
+    from grader.submission.cpp.project import declared_uniforms, mismatched_uniforms, owner
+
     merged: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {}
     out = []
     for shader in files:

@@ -14,8 +14,24 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from grader.errors import InvalidSubmission
-from grader.submission.cpp.project import is_project_file, is_widget_source
 from grader.submission.widget import WIDGET_FILE
+
+# Here, not in the C++ reader (`cpp`), so that a lone shader does not import the reader.
+PROJECT_SUFFIX = ".pro"
+CPP_SUFFIXES = (".cpp", ".cc", ".cxx", ".h", ".hh", ".hpp")
+_GENERATED = ("moc_", "ui_", "qrc_")  # Qt's build writes these; they hold none of the student's code
+
+
+def is_widget_source(relative: str) -> bool:
+    """A C++ file the reader reads: the widget's (MyGLWidget, BL3GLWidget, GLWidget), not the
+    form, the model loader or the files Qt's build generates."""
+    name = PurePosixPath(relative).name.lower()
+    return name.endswith(CPP_SUFFIXES) and "widget" in name and not name.startswith(_GENERATED)
+
+
+def is_project_file(relative: str) -> bool:
+    return relative.lower().endswith(PROJECT_SUFFIX)
+
 
 MAX_WIDGET_BYTES = 64 * 1024
 SHADER_SUFFIX = ".vert"

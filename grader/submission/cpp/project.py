@@ -13,24 +13,11 @@ from pathlib import PurePosixPath
 from grader.submission.cpp.lexer import Unreadable, decode, lex
 from grader.submission.cpp.program import read_program
 from grader.submission.cpp.reading import Reading, guess_role, read
+from grader.submission.files import is_project_file, is_widget_source
 
-PROJECT_SUFFIX = ".pro"
-CPP_SUFFIXES = (".cpp", ".cc", ".cxx", ".h", ".hh", ".hpp")
 MAX_PROJECTS = 16
-_GENERATED = ("moc_", "ui_", "qrc_")  # Qt's build writes these; they hold none of the student's code
 _LISTED = re.compile(r"\b(SOURCES|HEADERS)\s*[+*]?=([^}\n]*)")
 _GLSL_WORDS = {"uniform", "lowp", "mediump", "highp", "const", "layout", "location"}
-
-
-def is_widget_source(relative: str) -> bool:
-    """A C++ file the reader reads: the widget's (MyGLWidget, BL3GLWidget, GLWidget), not the
-    form, the model loader or the files Qt's build generates."""
-    name = PurePosixPath(relative).name.lower()
-    return name.endswith(CPP_SUFFIXES) and "widget" in name and not name.startswith(_GENERATED)
-
-
-def is_project_file(relative: str) -> bool:
-    return relative.lower().endswith(PROJECT_SUFFIX)
 
 
 @dataclass(frozen=True)
