@@ -15,9 +15,10 @@ from typing import Any
 
 import click
 
-from grader.errors import GraderError, InvalidSubmission, SceneError, UsageError
+from grader.errors import GraderError, InvalidSetting, InvalidSubmission, SceneError, UsageError, said
 from grader.grading.exercises import select
 from grader.grading.oneshot import ForkRunner
+from grader.i18n import LANGUAGES, N_, translator
 from grader.report.catalog import catalog
 from grader.report.formats import FORMATS, GRADESCOPE_VISIBILITY, prairielearn_not_gradable, render, to_junit
 from grader.report.images import save_images
@@ -35,33 +36,71 @@ class _Usage(click.UsageError):
         click.echo(f"grader: {self.format_message()}", err=True)
 
 
+OPTION_OF = {
+    **{"seed": "--seed", "time_limit_s": "--time-limit", "model_path": "--model"},
+    **{"host": "--host", "port": "--port", "workers": "--workers"},
+}
+"""The option that sets each setting, for a message about its value."""
+
+
 def _settings(seed: int | None, model: Path | None, time_limit: float | None) -> Settings:
-    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error."""
+    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error
+    naming the option or the variable."""
     try:
         return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
-    except UsageError as exc:
-        raise _Usage(str(exc)) from None
+    except InvalidSetting as exc:
+        raise InvalidSetting(OPTION_OF.get(exc.name, exc.name), exc.problem) from None
 
 
 GRADER_FAILED = 3
 """Exit status when the grader itself failed: no grade was given."""
+GRADER_FAULT = N_("The grader itself failed on this submission (not the student's doing); it was not graded.")
 
 
 class _Commands(click.Group):
     """The commands, where a fault of the grader's own is an error with its traceback and exit
     status 3, never a traceback with Python's status 1 (the status of a low score)."""
 
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta["grader.args"] = list(args)  # what the command was given, for an error's output
+        try:
+            return super().parse_args(ctx, args)
+        except click.UsageError as exc:
+            raise _Usage(exc.format_message()) from None
+
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except _Usage:
+            raise
+        except click.UsageError as exc:  # click's own words on an option, in one line
+            command = ctx.invoked_subcommand
+            words = f"{command}: {exc.format_message()}" if command else exc.format_message()
+            _prairielearn_cannot_grade(ctx.meta.get("grader.args", []), words)
+            raise _Usage(words) from None
         except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit, KeyboardInterrupt):
             raise
-        except SceneError as exc:  # a teacher's scene, exercise, model or mistakes file: an input
+        except (UsageError, SceneError) as exc:  # a bad option, or a teacher's file: an input
             raise _Usage(str(exc)) from None
         except Exception:
             logging.getLogger("grader").exception("the grader failed")
             click.echo("grader: the grader failed (the traceback is above); nothing was graded", err=True)
             sys.exit(GRADER_FAILED)
+
+
+def _prairielearn_cannot_grade(args: list[str], why: str) -> None:
+    """Where a `grade --format prairielearn` could not start, its results still say why (PL
+    shows a grading failure where results are missing), at --out or on standard output."""
+    if args[:1] != ["grade"]:
+        return
+    options: dict[str, str] = {}
+    for i, arg in enumerate(args):
+        name, equals, value = arg.partition("=")
+        if name in ("--format", "--out"):
+            options[name] = value if equals else (args[i + 1] if i + 1 < len(args) else "")
+    if options.get("--format") == "prairielearn":
+        out = Path(options["--out"]) if options.get("--out") else None
+        _emit(json.dumps(prairielearn_not_gradable(why)), out)
 
 
 @click.group(cls=_Commands)
@@ -77,6 +116,20 @@ _model = click.option(
     help="An OBJ to grade with instead of the project's figure (e.g. the course's Patricio.obj).",
 )
 _time_limit = click.option("--time-limit", type=float, help="Wall-clock limit of one grading, in seconds.")
+
+
+def _check_lang(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is not None and value not in LANGUAGES:
+        raise _Usage(f"--lang must be {', '.join(LANGUAGES[:-1])} or {LANGUAGES[-1]}, got {value!r}")
+    return value
+
+
+_lang = click.option(
+    "--lang",
+    callback=_check_lang,
+    metavar="|".join(LANGUAGES),
+    help="Language of the feedback (default: GRADER_LANG, or en); the JSON's ids stay the same.",
+)
 
 
 class _MinScore(click.ParamType):
@@ -142,6 +195,7 @@ def _passing(min_score: str, max_score: float) -> float:
 @_seed
 @_model
 @_time_limit
+@_lang
 def grade(
     shader: Path,
     exercises: tuple[int, ...],
@@ -154,6 +208,7 @@ def grade(
     seed: int | None,
     model: Path | None,
     time_limit: float | None,
+    lang: str | None,
 ) -> None:
     """Grade SHADER on the given exercises. SHADER is a .vert file (exN.vert: exercise N unless
     -e says otherwise), `-` for standard input, or a folder (a student's repository): there
@@ -161,24 +216,31 @@ def grade(
     folder's widget.json. Exit status: 0 when grading ran, 1 when the score is below
     --min-score, 2 for a usage error, 3 when the grader itself failed."""
     try:
-        settings = Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+        settings = _settings(seed, model, time_limit)
         handed_in = _handed_in(shader, settings)
         values = load_widget_file(widget) if widget is not None else None
-        _check_model(settings)
+        check_teacher_files(settings)
         pictures = images is not None or fmt == "prairielearn"
         # No worker pool: one child forked from here grades what was asked, nothing more.
         result = grade_submission(
             handed_in, ForkRunner(settings), exercises=exercises, widget=values, images=pictures
         )
     except UsageError as exc:
+        message = translator(lang or "en").text(said(exc))
         if fmt == "prairielearn":  # PrairieLearn shows a grading failure where results are missing
-            _emit(json.dumps(prairielearn_not_gradable(str(exc))), out)
+            _emit(json.dumps(prairielearn_not_gradable(message)), out)
             if isinstance(exc, InvalidSubmission):
                 sys.exit(0)  # the student's doing, and said where the student reads it
-        raise _Usage(str(exc)) from None
-    _emit(render(result, fmt), out)
+        raise _Usage(message) from None
+    except Exception:
+        if fmt == "prairielearn":
+            fault = translator(lang or "en").text(GRADER_FAULT)
+            _emit(json.dumps(prairielearn_not_gradable(fault)), out)
+        raise
+    lang = lang or settings.lang
+    _emit(render(result, fmt, lang), out)
     if junit is not None:
-        junit.write_text(to_junit(result), encoding="utf-8")
+        junit.write_text(to_junit(result, lang=lang), encoding="utf-8")
     if images is not None:
         save_images(result.images, images)
     _exit_status(result, min_score)
@@ -191,16 +253,18 @@ def _handed_in(shader: Path, settings: Settings) -> HandIn:
     return HandIn.from_path(shader, settings.max_source_bytes)
 
 
-def _check_model(settings: Settings) -> None:
-    """A teacher's model is read once here, so that a broken one is a usage error, not every
-    worker's failure."""
-    if settings.model_path is not None:
-        from grader.engine.scene import Scene
+def check_teacher_files(settings: Settings) -> None:
+    """The course's files (the scene, the model, the known mistakes; the exercises are read
+    before) are read once here, so that a broken one is a usage error of one line at start, not
+    every worker's failure."""
+    from grader.engine.scene import Scene
+    from grader.grading.mistakes import load_mistakes
 
-        try:
-            Scene.load(settings.scenes_dir, settings.model_path)
-        except SceneError as exc:
-            raise UsageError(str(exc)) from None
+    try:
+        Scene.load(settings.scenes_dir, settings.model_path)
+        load_mistakes(settings.scenes_dir, settings.reference_dir)
+    except SceneError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _exit_status(result: SubmissionReport, min_score: str | None) -> None:
@@ -261,6 +325,7 @@ def exercises(exercises: tuple[int, ...]) -> None:
 @_seed
 @_model
 @_time_limit
+@_lang
 def batch(
     folder: Path,
     out: Path,
@@ -270,6 +335,7 @@ def batch(
     seed: int | None,
     model: Path | None,
     time_limit: float | None,
+    lang: str | None,
 ) -> None:
     """Grade a class: FOLDER holds one folder per student (exN.vert for exercise N, or one .vert
     for all six, and widget.json)."""
@@ -281,9 +347,14 @@ def batch(
     from grader.submit import exercise_table
 
     settings = _settings(seed, model, time_limit)
+    check_teacher_files(settings)
+    for written in (out, json_out):  # known before a class is graded, not after
+        if written is not None and not written.parent.is_dir():
+            raise UsageError(f"cannot write {written}: {written.parent} is not a folder")
+    lang = lang or settings.lang
     try:
         students = discover_class(folder, settings)
-        pages = None if report_out is None else ClassPages(report_out, folder, students, settings)
+        pages = None if report_out is None else ClassPages(report_out, folder, students, settings, lang=lang)
     except UsageError as exc:
         raise _Usage(str(exc)) from None
     files = sum(len(s.files) for s in students)
@@ -292,9 +363,9 @@ def batch(
         tqdm(total=files, unit="shader", disable=not sys.stderr.isatty(), file=sys.stderr) as bar,
     ):
         results = grade_class(students, pool, seed=seed, progress=bar.update, pages=pages)
-    out.write_text(results_csv(results, sorted(exercise_table(settings))), encoding="utf-8")
+    out.write_text(results_csv(results, sorted(exercise_table(settings)), lang=lang), encoding="utf-8")
     if json_out is not None:
-        json_out.write_text(results_json(results) + "\n", encoding="utf-8")
+        json_out.write_text(results_json(results, lang=lang) + "\n", encoding="utf-8")
     if pages is not None:
         pages.finish(results)
 
@@ -319,8 +390,9 @@ def serve(host: str, port: int, workers: int | None) -> None:
 
     try:
         settings = ServiceSettings.from_env(host=host, port=port, workers=workers)
-    except UsageError as exc:
-        raise _Usage(str(exc)) from None
+    except InvalidSetting as exc:
+        raise InvalidSetting(OPTION_OF.get(exc.name, exc.name), exc.problem) from None
+    check_teacher_files(settings.grading)  # a broken one stops the service here, not its workers
     run_service(settings)
 
 
@@ -422,12 +494,14 @@ def selftest(
     show_default=True,
     help="When students see the tests' results.",
 )
-def gradescope_bundle(out: Path, seed: int | None, visibility: str) -> None:
+@_lang
+def gradescope_bundle(out: Path, seed: int | None, visibility: str, lang: str | None) -> None:
     """Build a Gradescope autograder zip at OUT: its setup.sh installs Mesa's EGL and the grader,
-    its run_autograder grades /autograder/submission into /autograder/results/results.json."""
+    its run_autograder grades /autograder/submission into /autograder/results/results.json (in
+    --lang's language: GRADER_LANG in the bundle)."""
     from grader.platforms.gradescope import build_gradescope_bundle
 
-    names = build_gradescope_bundle(out, seed=seed, visibility=visibility)
+    names = build_gradescope_bundle(out, seed=seed, visibility=visibility, lang=lang)
     click.echo(f"{out}: {len(names)} files; upload it as the assignment's autograder (Ubuntu base image)")
 
 

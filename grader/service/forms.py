@@ -13,13 +13,13 @@ from starlette.datastructures import FormData
 from starlette.datastructures import UploadFile as StarletteUpload
 
 from grader.errors import InvalidWidget, UnknownExercise
+from grader.i18n import N_, Message
 from grader.service.errors import MissingField, RequestError, UnsupportedMediaType, UploadTooLarge
+from grader.settings import MAX_SEED
 from grader.submission.widget import load_widget_text, parse_widget
 
 # Text fields of a form (a pasted shader, widget JSON).
 MAX_FORM_FIELD = 1024 * 1024
-MAX_SEED = 2**63
-"""Seeds are stored with batch jobs as 64-bit integers."""
 
 
 def exercise_numbers(values: list[str] | None, known: list[int]) -> tuple[int, ...]:
@@ -43,10 +43,8 @@ def seed_of(value: str | None) -> int | None:
     text = value.strip()
     digits = text.lstrip("0") or "0"
     # Checked by length before int(): Python refuses to convert text of over 4,300 digits.
-    if not (text.isascii() and text.isdigit()) or len(digits) > len(str(MAX_SEED)) or int(digits) >= MAX_SEED:
-        raise RequestError(
-            f"the seed must be a whole number from 0 to {MAX_SEED - 1}, got {reprlib.repr(value)}"
-        )
+    if not (text.isascii() and text.isdigit()) or len(digits) > len(str(MAX_SEED)) or int(digits) > MAX_SEED:
+        raise RequestError(f"the seed must be a whole number from 0 to {MAX_SEED}, got {reprlib.repr(value)}")
     return int(digits)
 
 
@@ -61,10 +59,13 @@ async def read_upload(upload: StarletteUpload, limit: int) -> bytes:
     """An uploaded file's bytes; raises UploadTooLarge past `limit` without reading further."""
     data = await upload.read(limit + 1)
     if len(data) > limit:
-        name = upload.filename or "the file"
         raise UploadTooLarge(
-            f"{name} is larger than {limit // 1024} KB, the limit; a vertex shader is a few KB "
-            "(and a project's zip, without its build folder, a few hundred)"
+            Message(
+                "{name} is larger than {kb} KB, the limit; a vertex shader is a few KB "
+                "(and a project's zip, without its build folder, a few hundred)",
+                name=upload.filename or "the file",
+                kb=str(limit // 1024),
+            )
         )
     return data
 
@@ -95,9 +96,11 @@ async def page_shader(form: FormData, max_bytes: int, max_zip_bytes: int) -> tup
     if isinstance(pasted, str) and pasted.strip():
         data = pasted.encode("utf-8")
         if len(data) > max_bytes:
-            raise UploadTooLarge(f"the pasted shader is larger than {max_bytes // 1024} KB")
+            raise UploadTooLarge(
+                Message("the pasted shader is larger than {kb} KB", kb=str(max_bytes // 1024))
+            )
         return data, "pasted.vert"
-    raise MissingField("choose a .vert file or paste the shader's text")
+    raise MissingField(N_("choose a .vert file or paste the shader's text"))
 
 
 def page_exercises(form: FormData, known: list[int]) -> tuple[int, ...]:
