@@ -9,12 +9,16 @@ pyproject.toml."""
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # the package's own catalogue compiler (stdlib and Babel only)
+from grader.i18n import compile_po  # noqa: E402
+
 DATA = ("scenes", "reference_shaders")
 TARGET = Path("grader") / "_data"
 LOCALE = Path("grader") / "locale"
@@ -33,7 +37,7 @@ class BuildPyWithData(build_py):
         for po in sorted((HERE / LOCALE).glob("*/LC_MESSAGES/*.po")):
             mo = Path(self.build_lib) / po.relative_to(HERE).with_suffix(".mo")
             mo.parent.mkdir(parents=True, exist_ok=True)
-            mo.write_bytes(_compiled(po))
+            mo.write_bytes(compile_po(po))
 
     def get_outputs(self, include_bytecode: bool = True) -> list[str]:
         outputs = list(super().get_outputs(include_bytecode))
@@ -42,20 +46,6 @@ class BuildPyWithData(build_py):
             outputs += [str(p) for p in sorted((build / TARGET).rglob("*")) if p.is_file()]
             outputs += [str(p) for p in sorted((build / LOCALE).glob("*/LC_MESSAGES/*.mo"))]
         return outputs
-
-
-def _compiled(po: Path) -> bytes:
-    """A catalogue as gettext's .mo (Babel's compiler, as `pybabel compile`; fuzzy entries left out)."""
-    import io
-
-    from babel.messages.mofile import write_mo
-    from babel.messages.pofile import read_po
-
-    with po.open("rb") as source:
-        catalog = read_po(source)
-    out = io.BytesIO()
-    write_mo(out, catalog)
-    return out.getvalue()
 
 
 setup(cmdclass={"build_py": BuildPyWithData})
