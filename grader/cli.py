@@ -15,6 +15,7 @@ from typing import Any
 
 import click
 
+from grader.daemon.commands import daemon
 from grader.errors import GraderError, InvalidSetting, InvalidSubmission, SceneError, UsageError, said
 from grader.grading.exercises import select
 from grader.grading.oneshot import ForkRunner
@@ -44,11 +45,23 @@ OPTION_OF = {
 """The option that sets each setting, for a message about its value."""
 
 
-def _settings(seed: int | None, model: Path | None, time_limit: float | None) -> Settings:
-    """The grading settings: the options over the GRADER_* variables; a bad one is a usage error
-    naming the option or the variable."""
+def _resident() -> Any:
+    """The resident grader this command runs in (`grader.daemon.server.Resident`: the caller's
+    environment, the daemon's warm workers), or None in a process of its own."""
+    context = click.get_current_context(silent=True)
+    return None if context is None else context.obj
+
+
+def command_settings(
+    seed: int | None = None, model: Path | None = None, time_limit: float | None = None
+) -> Settings:
+    """The grading settings: the options over the GRADER_* variables (the caller's, where the
+    resident grader runs the command); a bad one is a usage error naming the option or the
+    variable."""
+    resident = _resident()
+    environ = None if resident is None else resident.environ
     try:
-        return Settings.from_env(seed=seed, model_path=model, time_limit_s=time_limit)
+        return Settings.from_env(environ, seed=seed, model_path=model, time_limit_s=time_limit)
     except InvalidSetting as exc:
         raise InvalidSetting(OPTION_OF.get(exc.name, exc.name), exc.problem) from None
 
@@ -217,15 +230,17 @@ def grade(
     folder's widget.json. Exit status: 0 when grading ran, 1 when the score is below
     --min-score, 2 for a usage error, 3 when the grader itself failed."""
     try:
-        settings = _settings(seed, model, time_limit)
+        settings = command_settings(seed, model, time_limit)
         handed_in = _handed_in(shader, settings)
         values = load_widget_file(widget) if widget is not None else None
-        check_teacher_files(settings)
+        resident = _resident()
+        if resident is None:
+            check_teacher_files(settings)  # the resident grader read them as it started
+        # No worker pool of its own: one child forked from here grades what was asked, nothing
+        # more, or the resident grader's warm workers do.
+        runner = ForkRunner(settings) if resident is None else resident.runner_for(settings)
         pictures = images is not None or fmt == "prairielearn"
-        # No worker pool: one child forked from here grades what was asked, nothing more.
-        result = grade_submission(
-            handed_in, ForkRunner(settings), exercises=exercises, widget=values, images=pictures
-        )
+        result = grade_submission(handed_in, runner, exercises=exercises, widget=values, images=pictures)
     except UsageError as exc:
         message = translator(lang or "en").text(said(exc))
         if fmt == "prairielearn":  # PrairieLearn shows a grading failure where results are missing
@@ -349,7 +364,7 @@ def batch(
     from grader.report.classes import results_csv, results_json
     from grader.submit import exercise_table
 
-    settings = _settings(seed, model, time_limit)
+    settings = command_settings(seed, model, time_limit)
     check_teacher_files(settings)
     for written in (out, json_out):  # known before a class is graded, not after
         if written is not None and not written.parent.is_dir():
@@ -412,7 +427,7 @@ def mutants(exercises: tuple[int, ...], out: Path | None, seed: int | None) -> N
     from grader.grading.grader import Grader
     from grader.selfcheck.mutants import mutants_markdown, run_mutants
 
-    settings = _settings(seed, None, None)
+    settings = command_settings(seed, None, None)
     with Grader(settings) as grader:
         try:
             results = run_mutants(grader, list(exercises) or None)
@@ -463,7 +478,7 @@ def selftest(
     from grader.grading.grader import Grader
     from grader.selfcheck.selftest import DEFAULT_GOLDENS, header, run_selftest
 
-    settings = _settings(seed, model, None)
+    settings = command_settings(seed, model, None)
     with Grader(settings) as grader:
         try:
             select(grader.exercises, list(exercises) or None)
@@ -525,6 +540,8 @@ def bench(out: Path, quick: bool) -> None:
     (out / "bench.md").write_text(f"Produced by `grader bench{' --quick' if quick else ''}`.\n\n{table}")
     click.echo(table)
 
+
+main.add_command(daemon)
 
 if __name__ == "__main__":
     sys.exit(main())

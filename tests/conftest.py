@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import hashlib
 import io
+import os
+import tempfile
 import threading
 import tomllib
 import zipfile
@@ -28,6 +30,9 @@ from grader.grading.reference import ReferenceSide
 from grader.report.records import CheckResult, CompileResult, ExerciseResult
 
 ROOT = Path(__file__).resolve().parent.parent
+# No test meets a resident grader its developer left running: the session's daemon folder is
+# its own, and empty (tests/test_daemon.py starts its own daemons).
+os.environ["GRADER_DAEMON_DIR"] = tempfile.mkdtemp(prefix="gd-", dir="/tmp")
 SHADERS = ROOT / "scenes" / "corpus"
 REFERENCES = ROOT / "reference_shaders"
 BLUE_PLASTIC = {"amb": [0, 0, 0.2], "diff": [0, 0, 0.8], "spec": [1, 1, 1], "shin": 100}

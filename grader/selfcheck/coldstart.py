@@ -16,7 +16,7 @@ import time
 import urllib.error
 import urllib.request
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from grader.cpus import process_cpus
@@ -80,12 +80,15 @@ print(time.perf_counter() - started, usage.ru_maxrss, os.waitstatus_to_exitcode(
 """
 
 
-def _fastest(command: list[str], runs: int) -> tuple[float, int]:
-    """The fastest wall time of `command` over `runs` runs, and the most memory (KB of RSS) of
-    any process it ran; it must exit 0."""
+def _fastest(commands: Sequence[list[str]], environment: dict[str, str] | None = None) -> tuple[float, int]:
+    """The fastest wall time of `commands` (one run each: the same command each time, but for a
+    fresh copy of the shader), and the most memory (KB of RSS) of any process they ran; each
+    must exit 0."""
     best, memory = float("inf"), 0
-    for _ in range(runs):
-        found = subprocess.run([sys.executable, "-c", _TIMED, *command], capture_output=True, text=True)
+    for command in commands:
+        found = subprocess.run(
+            [sys.executable, "-c", _TIMED, *command], capture_output=True, text=True, env=environment
+        )
         seconds, peak, status = found.stdout.split()
         assert found.returncode == 0 and status == "0", f"{command} exited {status}: {found.stderr}"
         best, memory = min(best, float(seconds)), max(memory, int(peak))
@@ -93,38 +96,89 @@ def _fastest(command: list[str], runs: int) -> tuple[float, int]:
 
 
 def _grader(*args: str) -> list[str]:
-    return [sys.executable, "-m", "grader.cli", *args]
+    """The `grader` command as its entry point runs it (the resident grader's client first)."""
+    return [sys.executable, "-m", "grader", *args]
 
 
-def _fresh_copy(source: Path, folder: Path, name: str) -> None:
-    """A copy no cache has seen: what a new student's shader is."""
+def _fresh_copy(source: Path, folder: Path, name: str) -> Path:
+    """A copy no cache has seen (Mesa's, a worker's reports): what a new student's shader is."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / name).write_text(f"{source.read_text(encoding='utf-8')}\n// {uuid.uuid4()}\n", encoding="utf-8")
+    return folder / name
+
+
+def _fresh_repository(folder: Path) -> Path:
+    for n in range(1, 7):
+        _fresh_copy(REFERENCES / f"ex{n}.vert", folder, f"ex{n}.vert")
+    return folder
 
 
 def cold_starts(floor_s: float, runs: int = RUNS, class_size: int = 60) -> dict[str, float]:
-    """Seconds (and KB) of the cold commands; `floor_s` is the bench's bare floor per shader."""
+    """Seconds (and KB) of the cold commands, and of the same commands answered by a resident
+    grader (`grader daemon start`); `floor_s` is the bench's bare floor per shader."""
     found: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="grader-cold-") as temp:
         root = Path(temp)
+        # A daemon folder of the bench's own: empty for the cold rows (none a developer left
+        # running answers them), then the resident rows' daemon's.
+        daemons = Path(tempfile.mkdtemp(prefix="gd-", dir="/tmp"))
+        environment = {**os.environ, "GRADER_DAEMON_DIR": str(daemons)}
         ex2 = REFERENCES / "ex2.vert"
-        _fresh_copy(ex2, root, "student.vert")
-        naive = [sys.executable, "-c", NAIVE_GRADER, str(root / "student.vert"), str(ex2)]
-        found["naive_one_image_s"], found["naive_one_image_kb"] = _fastest(naive, runs)
-        one = _grader("grade", str(root / "student.vert"), "-e", "2")
-        found["one_exercise_s"], found["one_exercise_kb"] = _fastest(one, runs)
-        for n in range(1, 7):
-            _fresh_copy(REFERENCES / f"ex{n}.vert", root / "repo", f"ex{n}.vert")
-        found["all_six_s"], found["all_six_kb"] = _fastest(_grader("grade", str(root / "repo")), runs)
+        students = [_fresh_copy(ex2, root / f"run{i}", "student.vert") for i in range(runs)]
+        naive = [[sys.executable, "-c", NAIVE_GRADER, str(student), str(ex2)] for student in students]
+        found["naive_one_image_s"], found["naive_one_image_kb"] = _fastest(naive, environment)
+        one = [_grader("grade", str(student), "-e", "2") for student in students]
+        found["one_exercise_s"], found["one_exercise_kb"] = _fastest(one, environment)
+        six = [_grader("grade", str(_fresh_repository(root / f"repo{i}"))) for i in range(runs)]
+        found["all_six_s"], found["all_six_kb"] = _fastest(six, environment)
         for i in range(class_size):
             n = i % 6 + 1
             _fresh_copy(REFERENCES / f"ex{n}.vert", root / "class" / f"student{i:02d}", f"ex{n}.vert")
         batch = _grader("batch", str(root / "class"), "--out", str(root / "class.csv"))
-        found["class_s"], _ = _fastest(batch, 1)  # every run after the first would meet Mesa's cache
+        found["class_s"], _ = _fastest([batch], environment)
         # The floor of the warm batch's row too: its ratio is wall time per shader over it.
         found["class_floor_s"] = class_size * floor_s
         found["first_request_s"], found["service_start_s"], found["worker_kb"] = first_request(root, ex2)
+        found.update(resident(root, runs, environment))
+        shutil.rmtree(daemons, ignore_errors=True)
     return found
+
+
+def resident(root: Path, runs: int, environment: dict[str, str]) -> dict[str, float]:
+    """The one-shot commands again, answered by a resident grader started for them: the start
+    until it answers, then each command with a shader it has not seen."""
+    found: dict[str, float] = {}
+    started = time.perf_counter()
+    start = _grader("daemon", "start", "--idle", "300")
+    subprocess.run(start, env=environment, check=True, capture_output=True)
+    found["daemon_start_s"] = time.perf_counter() - started
+    try:
+        time.sleep(3.0)  # its workers warm, as between a student's `daemon start` and first grade
+        ex2 = REFERENCES / "ex2.vert"
+        students = [_fresh_copy(ex2, root / f"resident{i}", "student.vert") for i in range(runs)]
+        one = [_grader("grade", str(student), "-e", "2") for student in students]
+        found["resident_one_exercise_s"], found["resident_one_exercise_kb"] = _fastest(one, environment)
+        six = [_grader("grade", str(_fresh_repository(root / f"resident-repo{i}"))) for i in range(runs)]
+        found["resident_all_six_s"], found["resident_all_six_kb"] = _fastest(six, environment)
+        about = json.loads(
+            subprocess.run(
+                [sys.executable, "-c", _PING], env=environment, check=True, capture_output=True, text=True
+            ).stdout
+        )
+        assert about["gradings"] == 2 * runs, f"the resident grader ran {about['gradings']} of {2 * runs}"
+        found["daemon_kb"] = tree_memory(about["pid"])
+    finally:
+        subprocess.run(_grader("daemon", "stop"), env=environment, capture_output=True)
+    return found
+
+
+# The daemon's own count of the commands it ran: the resident rows are its, not a fallback's.
+_PING = """
+import json
+from grader.daemon.client import daemon_folder
+from grader.daemon.server import ask
+print(json.dumps(ask(daemon_folder(), "ping")))
+"""
 
 
 def first_request(root: Path, shader: Path) -> tuple[float, float, float]:
@@ -164,30 +218,51 @@ def worker_memory(server: int, settle_s: float = 3.0) -> float:
     of a service's grading workers, after `settle_s` for their warming: the leaves of its tree
     of processes but multiprocessing's resource tracker (linux only, else 0)."""
     time.sleep(settle_s)
+    tree = _descendants(server)
+    leaves = [pid for pid in tree if pid != server and not any(_parent(p) == pid for p in tree)]
+    sizes = [size for pid in leaves if not _tracker(pid) and (size := _pss_kb(pid)) is not None]
+    return sum(sizes) / len(sizes) if sizes else 0.0
+
+
+def tree_memory(root: int) -> float:
+    """The proportional set size (KB) of `root` and every process below it, all together."""
+    return sum(size for pid in _descendants(root) if (size := _pss_kb(pid)) is not None)
+
+
+def _parent(pid: int) -> int | None:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _descendants(root: int) -> list[int]:
+    """`root` and the processes below it (linux only, else none)."""
     children: dict[int, list[int]] = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        children.setdefault(parent, []).append(int(stat.parent.name))
-    tree, leaves = [server], []
+        if (parent := _parent(int(stat.parent.name))) is not None:
+            children.setdefault(parent, []).append(int(stat.parent.name))
+    found, tree = [], [root]
     while tree:
         pid = tree.pop()
-        below = children.get(pid, [])
-        tree += below
-        if not below and pid != server:
-            leaves.append(pid)
-    sizes = []
-    for pid in leaves:
-        try:
-            if b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes():
-                continue
-            rollup = Path(f"/proc/{pid}/smaps_rollup").read_text()
-        except OSError:
-            continue
-        sizes += [float(line.split()[1]) for line in rollup.splitlines() if line.startswith("Pss:")]
-    return sum(sizes) / len(sizes) if sizes else 0.0
+        found.append(pid)
+        tree += children.get(pid, [])
+    return found if Path(f"/proc/{root}").exists() else []
+
+
+def _tracker(pid: int) -> bool:
+    try:
+        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return True
+
+
+def _pss_kb(pid: int) -> float | None:
+    try:
+        rollup = Path(f"/proc/{pid}/smaps_rollup").read_text()
+    except OSError:
+        return None
+    return sum(float(line.split()[1]) for line in rollup.splitlines() if line.startswith("Pss:"))
 
 
 def _answers(url: str) -> bool:
@@ -234,6 +309,19 @@ def cold_rows(measured: dict[str, float]) -> list[str]:
         row("cold: a naive grader (one process: EGL, one 500x500 image each, a diff)", "naive_one_image", ""),
         row("cold: `grader grade ex2.vert -e 2`, whole command", "one_exercise", "<= 0.8x naive (0.5x)"),
         row("cold: `grader grade` of a folder with ex1-ex6.vert, whole command", "all_six", "<= 500 ms"),
+        row(
+            "resident: `grader grade ex2.vert -e 2` after `grader daemon start`, whole command",
+            "resident_one_exercise",
+            "<= 0.8x naive (0.5x)",
+        ),
+        row(
+            "resident: `grader grade` of a folder with ex1-ex6.vert, whole command",
+            "resident_all_six",
+            "<= 500 ms",
+        ),
+        row("resident: `grader daemon start`, until it answers", "daemon_start", ""),
+        f"| resident: the daemon's memory, its workers and fork server included (proportional set size) "
+        f"| {measured.get('cold_daemon_kb', 0) / 1024:.0f} MB | |",
         row("cold: `grader serve`, its first POST /grade from when it listens", "first_request", "<= 500 ms"),
         row("cold: `grader serve`, from its launch to its first answer", "service_start", ""),
         f"| cold: `grader serve`, memory per worker (proportional set size, warmed) "
