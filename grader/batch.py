@@ -18,12 +18,11 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from urllib.parse import quote
 
 from grader.errors import InvalidClass, UsageError, said
 from grader.grading.exercises import Exercise
-from grader.grading.pool import Runner
 from grader.i18n import N_, Message, translator
 from grader.report.classes import StudentResult, student_result
 from grader.report.localize import localized
@@ -32,6 +31,9 @@ from grader.settings import Settings
 from grader.submission.discover import EXERCISE_FOLDER, Plan, ShaderFile, plan
 from grader.submission.files import SHADER_SUFFIX, HandIn, limit, wanted
 from grader.submit import ClassGrading, Prepared, exercise_table, prepare_plan
+
+if TYPE_CHECKING:  # the worker pool's module imports pebble (~6 ms), which a batch does not use
+    from grader.grading.pool import Runner
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -199,6 +199,31 @@ def test_a_change_to_the_course_stops_the_daemon(tmp_path):
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def test_a_relative_course_folder_is_the_callers(tmp_path):
+    """GRADER_SCENES=scenes, relative: the daemon started in the course's folder grades the
+    commands run there; run elsewhere, where no such folder is, the command says what it says
+    in its own process."""
+    shutil.copytree(ROOT / "scenes", tmp_path / "course" / "scenes")
+    folder = short_folder()
+    env = {**os.environ, "GRADER_DAEMON_DIR": str(folder), "GRADER_SCENES": "scenes"}
+    shader = str(fresh_shader(tmp_path, 2))
+    try:
+        assert grader(env, "daemon", "start", "--workers", "1", cwd=tmp_path / "course").returncode == 0
+        ran = grader(env, "grade", shader, cwd=tmp_path / "course")
+        assert ran.returncode == 0 and "10 / 10" in ran.stdout, ran.stderr
+        assert ping(env)["gradings"] == 1
+        elsewhere, alone_there = (
+            grader(env, "grade", shader, cwd=tmp_path),
+            grader({**env, "GRADER_DAEMON": "off"}, "grade", shader, cwd=tmp_path),
+        )
+        assert elsewhere.returncode == alone_there.returncode == 2
+        assert elsewhere.stderr == alone_there.stderr
+        assert ping(env)["gradings"] == 1
+    finally:
+        grader(env, "daemon", "stop")
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def test_a_killed_daemon_or_one_not_private_leaves_the_grading_here(tmp_path):
     """A daemon killed leaves its socket behind: commands grade in their own process, and a new
     daemon starts in its place. A folder others may read is not used, and start refuses it."""

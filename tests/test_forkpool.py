@@ -13,14 +13,16 @@ import signal
 import subprocess
 import sys
 import time
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import Future
 from pathlib import Path
 
 from test_oneshot import HANG, _busy
 
 from conftest import ROOT, reference
 from grader import Settings
-from grader.grading.forkpool import ForkPool
+from grader.grading.forkpool import ForkPool, _Worker
 from grader.grading.job import GradeJob
 from grader.submission.source import Source
 
@@ -91,3 +93,34 @@ def test_a_pool_made_where_gl_is_imported_grades_with_workers_of_the_fork_server
         reports = [pool.result(job, f) for f in futures]
     here = grader.grade(job.source, [3])
     assert all(r.to_dict(timing=False) == here.to_dict(timing=False) for r in reports)
+
+
+def _waiting(*exercises: tuple[int, ...]) -> ForkPool:
+    """A pool with no workers and these jobs waiting, in this order: enough for its choice."""
+    pool = ForkPool.__new__(ForkPool)
+    jobs = [GradeJob(Source(reference(2), f"{i}.vert"), e) for i, e in enumerate(exercises)]
+    pool._queue = deque((job, Future()) for job in jobs)
+    return pool
+
+
+def test_a_worker_is_given_the_first_job_on_exercises_it_has_graded_else_the_first():
+    pool = _waiting((1,), (), (3,), (2,), (2, 3))
+    has_graded_2_and_3 = _Worker(process=None, connection=None, exercises={2, 3})
+    assert pool._next_for(has_graded_2_and_3)[0].exercises == (3,)
+    assert pool._next_for(has_graded_2_and_3)[0].exercises == (2,)
+    assert pool._next_for(_Worker(process=None, connection=None))[0].exercises == (1,)
+    assert [job.exercises for job, _ in pool._queue] == [(), (2, 3)]
+
+
+def test_a_pool_forked_from_the_command_freezes_what_the_command_made_before_it_forks():
+    # In a fresh process: this one has GL, so its pools come from the fork server.
+    script = (
+        "import gc; from grader import Settings; from grader.grading.forkpool import ForkPool\n"
+        "before = gc.get_freeze_count()\n"
+        "with ForkPool(Settings(), workers=1) as pool:\n"
+        "    print(before, gc.get_freeze_count(), type(pool._workers[0].process).__name__)\n"
+    )
+    found = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT)
+    assert found.returncode == 0, found.stderr
+    before, after, kind = found.stdout.split()
+    assert (int(before), kind) == (0, "ForkProcess") and int(after) > 0

@@ -45,6 +45,9 @@ def daemon_start(idle: float, workers: int | None) -> None:
     except RuntimeError as exc:
         click.echo(f"grader: {exc}", err=True)
         sys.exit(GRADER_FAILED)
+    if about is server.BUSY:
+        click.echo("grader daemon: already running, busy with a grading")
+        return
     click.echo(
         f"grader daemon: running (pid {about['pid']}, {about['workers']} workers); it ends after "
         f"{about['idle_s']:g} s without a grading, or with `grader daemon stop`"
@@ -66,6 +69,9 @@ def daemon_run(idle: float, workers: int | None) -> None:
 def daemon_stop() -> None:
     """Stop the resident grader."""
     about = server.stop(server.daemon_folder())
+    if about is server.BUSY:
+        click.echo(f"grader: the resident grader did not stop within {server.STOP_S:g} s", err=True)
+        sys.exit(1)
     click.echo(
         "grader daemon: not running" if about is None else f"grader daemon: stopped (pid {about['pid']})"
     )
@@ -79,6 +85,9 @@ def daemon_status() -> None:
     if about is None:
         click.echo(f"grader daemon: not running ({folder})")
         sys.exit(1)
+    if about is server.BUSY:
+        click.echo(f"grader daemon: running, busy with a grading (in {folder})")
+        return
     current = "" if about["code"] == client.code_fingerprint() else "; started on other code, it will stop"
     declined = f" (last: {about['last_declined']})" if about["last_declined"] else ""
     click.echo(

@@ -50,6 +50,9 @@ READ_S = 10.0
 """How long a client that connected may take to send its request."""
 START_S = 60.0
 """How long `grader daemon start` waits for the daemon to answer."""
+STOP_S = 300.0
+"""How long `grader daemon stop` waits for the grading in hand to end (each is bounded by its
+time limit and the worker pool's margins)."""
 DECLINED = "declined"
 
 
@@ -88,6 +91,9 @@ class Resident:
     environ: dict[str, str]
 
     def runner_for(self, settings: Settings) -> Any:
+        """The daemon's workers for a command run in its caller's folder with `settings`; raises
+        Declined where they are not the daemon's but for the seed and language."""
+        settings = absolute(settings)
         same = dataclasses.replace(settings, seed=self.settings.seed, lang=self.settings.lang)
         if same != self.settings:
             changed = [
@@ -95,6 +101,18 @@ class Resident:
             ]
             raise Declined(f"other settings than the daemon's: {', '.join(changed)}")
         return _CommandsRunner(self.pool, settings)
+
+
+def absolute(settings: Settings) -> Settings:
+    """`settings` with its paths made absolute from this process's folder: a daemon's workers
+    read them wherever its commands come from."""
+    model = None if settings.model_path is None else settings.model_path.absolute()
+    return dataclasses.replace(
+        settings,
+        scenes_dir=settings.scenes_dir.absolute(),
+        reference_dir=settings.reference_dir.absolute(),
+        model_path=model,
+    )
 
 
 def course_fingerprint(settings: Settings) -> list[tuple[str, int, int]]:
@@ -123,7 +141,7 @@ class Daemon:
 
     def __init__(self, folder: Path, idle_s: float = IDLE_S, workers: int | None = None) -> None:
         self.folder, self.idle_s, self.workers = folder, idle_s, workers
-        self.settings = Settings.from_env()
+        self.settings = absolute(Settings.from_env())
         self.code = code_fingerprint()
         self.course = course_fingerprint(self.settings)
         self.started = time.time()
@@ -291,10 +309,18 @@ def prepare_folder(folder: Path) -> None:
         )
 
 
-def ask(folder: Path, command: str, timeout_s: float = 5.0) -> dict[str, Any] | None:
-    """The daemon's answer to `command` (ping, stop); None where none answers in `folder`."""
+BUSY = {"status": "busy"}
+"""What `ask` says of a daemon that took the command but did not answer in time: it answers one
+command at a time, and a grading can take its time limit."""
+
+
+def ask(folder: Path, command: str, timeout_s: float = 30.0) -> dict[str, Any] | None:
+    """The daemon's answer to `command` (ping, stop); BUSY where it did not answer within
+    `timeout_s`; None where none listens in `folder`."""
     try:
         return exchange(folder, {"command": command}, timeout_s)
+    except TimeoutError:
+        return BUSY
     except (OSError, ValueError):
         return None
 
@@ -308,7 +334,9 @@ def run(idle_s: float = IDLE_S, workers: int | None = None) -> None:
     start_fork_server()  # before any thread of this process: its workers' imports, beside ours
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
-    Daemon(folder, idle_s, workers).serve()
+    daemon = Daemon(folder, idle_s, workers)
+    os.chdir("/")  # its settings' paths are absolute; a command runs in its caller's folder
+    daemon.serve()
 
 
 def start(idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
@@ -318,7 +346,7 @@ def start(idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
     folder = daemon_folder()
     prepare_folder(folder)
     running = ask(folder, "ping")
-    if running is not None and running.get("code") == code_fingerprint():
+    if running is BUSY or (running is not None and running.get("code") == code_fingerprint()):
         return running
     if running is not None:  # started on other code: it must not answer for this one
         stop(folder)
@@ -328,7 +356,7 @@ def start(idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
     with open(folder / LOG, "ab") as log:
         process = subprocess.Popen(
             command,
-            cwd="/",
+            cwd=os.getcwd(),  # where the caller's relative GRADER_SCENES or GRADER_MODEL are
             stdin=subprocess.DEVNULL,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -350,9 +378,9 @@ def start(idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
 def stop(folder: Path, wait_s: float = 10.0) -> dict[str, Any] | None:
     """Stops the daemon in `folder`, waiting for it to let its lock go; its answer, or None
     where none ran."""
-    answer = ask(folder, "stop")
-    if answer is None:
-        return None
+    answer = ask(folder, "stop", STOP_S)
+    if answer is None or answer is BUSY:
+        return answer
     deadline = time.monotonic() + wait_s
     with open(folder / LOCK, "a") as lock:
         while time.monotonic() < deadline:

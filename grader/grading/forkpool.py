@@ -9,6 +9,8 @@ has threads."""
 
 from __future__ import annotations
 
+import gc
+import itertools
 import logging
 import multiprocessing
 import os
@@ -40,6 +42,9 @@ from grader.settings import Settings
 
 logger = logging.getLogger(__name__)
 
+_AFFINITY_WINDOW = 16
+"""How far down the queue a worker looks for a job on exercises it has been given."""
+
 
 @dataclass(eq=False)
 class _Worker:
@@ -47,6 +52,9 @@ class _Worker:
     connection: Connection
     job: tuple[GradeJob, Future[Report]] | None = None
     deadline: float = field(default=float("inf"))
+    exercises: set[int] = field(default_factory=set)
+    """The exercises it has been given: their reference side is made in it, so it grades them
+    for less than a worker that has not."""
 
 
 class ForkPool:
@@ -61,6 +69,11 @@ class ForkPool:
         self.limit_s = settings.time_limit_s + kill_grace_s
         # Where forking is not safe, the workers come from the fork server too.
         context = multiprocessing.get_context("fork") if fork_is_safe() else worker_context()
+        if context.get_start_method() == "fork":
+            # What this process has made so far lives as long as it does: frozen, the workers'
+            # collections do not write to its pages (each write a page copied), nor does the
+            # collection at this process's exit walk it (~30 ms of a command's end).
+            gc.freeze()
         self._workers = [self._start(context) for _ in range(workers or process_cpus())]
         self._queue: deque[tuple[GradeJob, Future[Report]]] = deque()
         self._lock = threading.Lock()
@@ -93,8 +106,9 @@ class ForkPool:
             self._closed = True
         self._wake.send(None)
         self._thread.join(10)
-        for worker in self._workers:
+        for worker in self._workers:  # all killed before any is waited for: they end together
             worker.process.kill()
+        for worker in self._workers:
             worker.process.join(2)
 
     def __enter__(self) -> ForkPool:
@@ -123,7 +137,7 @@ class ForkPool:
         """Gives each idle worker the next job waiting."""
         with self._lock:
             idle = [w for w in self._workers if w.job is None]
-            handed = [(w, self._queue.popleft()) for w in idle[: len(self._queue)]]
+            handed = [(w, self._next_for(w)) for w in idle[: len(self._queue)]]
         for worker, item in handed:
             try:
                 worker.connection.send(item[0])
@@ -133,6 +147,17 @@ class ForkPool:
                 self._replace(worker)
                 continue
             worker.job, worker.deadline = item, time.monotonic() + self.limit_s
+            worker.exercises.update(item[0].exercises)
+
+    def _next_for(self, worker: _Worker) -> tuple[GradeJob, Future[Report]]:
+        """The first job waiting on exercises `worker` has been given, among the next few, else
+        the first: each worker then makes the reference side of fewer exercises (~15 ms each).
+        A job on all exercises (none named) waits its turn. Call it holding the lock."""
+        for i, item in enumerate(itertools.islice(self._queue, _AFFINITY_WINDOW)):
+            if item[0].exercises and worker.exercises.issuperset(item[0].exercises):
+                del self._queue[i]
+                return item
+        return self._queue.popleft()
 
     def _collect(self) -> None:
         """Waits for a message, a new job or the first deadline, and answers what it can."""

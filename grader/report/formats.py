@@ -17,7 +17,6 @@ from __future__ import annotations
 import base64
 import json
 import re
-import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -305,6 +304,8 @@ def _seconds(value: float) -> str:
 
 def junit_xml(suites: Sequence[JUnitSuite], name: str) -> str:
     """A <testsuites> document; counts are computed from the cases."""
+    import xml.etree.ElementTree as ET  # here, not at the top: ~10 ms of every command's start
+
     root = ET.Element("testsuites", name=_clean(name))
     totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
     total_time = 0.0
