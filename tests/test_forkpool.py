@@ -18,7 +18,7 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from pathlib import Path
 
-from test_oneshot import HANG, _busy
+from test_oneshot import HANG, _busy_child
 
 from conftest import ROOT, reference
 from grader import Settings
@@ -65,7 +65,7 @@ def _batch_and(tmp_path: Path, do: Callable[[int], None], time_limit: str) -> di
         while not (workers := _workers(process.pid)) and time.monotonic() < deadline:
             time.sleep(0.02)
         (worker,) = workers
-        _busy(worker)
+        assert _busy_child(process.pid) == worker
         do(worker)
         _, err = process.communicate(timeout=120)
     assert process.returncode == 0, err

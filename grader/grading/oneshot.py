@@ -1,9 +1,10 @@
 """The one-shot runner: the gradings of one command (`grader grade`, Gradescope's run_autograder)
-in one child forked from this process, which has made no GL context, so the child starts in
+in a child forked from this process, which has made no GL context, so the child starts in
 milliseconds with everything imported, where a worker pool's worker comes from a fork server
 that imports the grader first. The child is killed when a job runs past its limit, and a child
 that dies is answered as a worker pool answers it: a timeout or an error, never a grade. Jobs
-after one that ended the child go to a new child."""
+after one that ended the child go to a new child. Several jobs (a folder's six exercises) go to
+two children at once where there are two cores (`ForkPool`)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, Pipe
 from typing import Any
 
+from grader.cpus import process_cpus
 from grader.grading.compile import bound_compiles_here
 from grader.grading.job import GradeJob
 from grader.grading.worker import (
@@ -39,13 +41,18 @@ class _Pending:
 
 
 class ForkRunner:
-    """A Runner that grades its jobs, when the first result is asked for, in a forked child.
+    """A Runner that grades its jobs, when the first result is asked for, in forked children.
     Only for a process with no GL context and no other Python threads (a fork copies neither
     safely; numpy's OpenBLAS re-makes its own): the command line's, before it grades."""
 
-    def __init__(self, settings: Settings, kill_grace_s: float = KILL_GRACE_S) -> None:
+    def __init__(
+        self, settings: Settings, kill_grace_s: float = KILL_GRACE_S, children: int | None = None
+    ) -> None:
+        """`children`: how many at most grade several jobs at once (default: two where this
+        process may use two cores; more were not measured)."""
         self.settings = settings
         self.kill_grace_s = kill_grace_s
+        self.children = children or min(2, process_cpus())
         self._pending: list[_Pending] = []
 
     def submit(self, job: GradeJob) -> Future[Report]:
@@ -55,8 +62,22 @@ class ForkRunner:
 
     def result(self, job: GradeJob, future: Future[Any]) -> Report:  # never raises
         while not future.done() and self._pending:
-            self._run_child()
+            if len(self._pending) > 1 and self.children > 1:
+                self._run_children()
+            else:
+                self._run_child()
         return future.result()
+
+    def _run_children(self) -> None:
+        """Grades the pending jobs in children forked at once: a folder's six exercises in
+        ~0.39 s instead of ~0.48 s on two quiet cores (~40 ms slower with one core busy)."""
+        from grader.grading.forkpool import ForkPool
+
+        pending, self._pending = self._pending, []
+        with ForkPool(self.settings, min(self.children, len(pending)), self.kill_grace_s) as pool:
+            asked = [(item, pool.submit(item.job)) for item in pending]
+            for item, answer in asked:
+                item.future.set_result(pool.result(item.job, answer))
 
     def _run_child(self) -> None:
         """Grades the pending jobs in one child, until they are done or one ends the child."""
