@@ -32,3 +32,12 @@ def test_bench_measures_time_and_error(tmp_path):
     assert 0.0 <= measured["exercise_verdicts_flipped"] <= 1.0
     plot([{"label": "cheap", "ms": 1000 * cheap.seconds_per_submission, **measured}], tmp_path / "bench.png")
     assert (tmp_path / "bench.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_quick_bench_has_correct_shaders_and_mistakes():
+    """`grader bench --quick` takes a dozen shaders spread over the corpus: its diagnosis rows
+    need some that lose points (the first dozen are all correct)."""
+    quick = load_cases(12)
+    assert len(quick) == 12 == len({c.name for c in quick})
+    assert any(c.name.startswith("correct/") for c in quick)
+    assert any(c.name.startswith("mistakes/") for c in quick)

@@ -59,9 +59,6 @@ def daemon_start(idle: float, workers: int | None) -> None:
 @_daemon_workers
 def daemon_run(idle: float, workers: int | None) -> None:
     """Run the resident grader in the foreground (as `start` does in the background)."""
-    from grader.cli import check_teacher_files, command_settings
-
-    check_teacher_files(command_settings())
     server.run(idle, workers)
 
 

@@ -148,6 +148,7 @@ class Daemon:
         self._last_grading = time.monotonic()
         self.gradings = self.declined = 0
         self.last_declined = ""
+        self.pool: Any = None  # the WorkerPool, while it serves
         self._stopping = False
 
     def serve(self) -> None:
@@ -192,6 +193,7 @@ class Daemon:
             logger.warning("an answer could not be sent: %s", exc)
 
     def _handle(self, request: dict[str, Any]) -> dict[str, Any]:
+        """The answer to a request: stop, ping, or run a command (unless the daemon is stale)."""
         command = request.get("command")
         if command == "stop":
             self._stopping = True

@@ -52,7 +52,7 @@ class Case:
 
 def load_cases(limit: int | None = None) -> list[Case]:
     """The corpus, less the shaders whose grading does not depend on the settings (compile
-    errors) or that only measure the time limit (endless loops)."""
+    errors) or that only measure the time limit (endless loops); `limit` of them, spread over it."""
     entries = tomllib.loads((CORPUS / "corpus.toml").read_text(encoding="utf-8"))["shader"]
     cases = [
         Case(
@@ -64,7 +64,10 @@ def load_cases(limit: int | None = None) -> list[Case]:
         for e in entries
         if e.get("mistake") not in ("compile_error", "endless_loop")
     ]
-    return cases[:limit] if limit else cases
+    if not limit or limit >= len(cases):
+        return cases
+    # Spread over the corpus (its correct shaders come first): a quick run has mistakes too.
+    return [cases[i * len(cases) // limit] for i in range(limit)]
 
 
 def _fresh(source: str) -> Source:

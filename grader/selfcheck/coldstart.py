@@ -148,6 +148,7 @@ def resident(root: Path, runs: int, environment: dict[str, str]) -> dict[str, fl
     """The one-shot commands again, answered by a resident grader started for them: the start
     until it answers, then each command with a shader it has not seen."""
     found: dict[str, float] = {}
+    environment = {k: v for k, v in environment.items() if k != "GRADER_DAEMON"}  # on, whatever the caller's
     started = time.perf_counter()
     start = _grader("daemon", "start", "--idle", "300")
     subprocess.run(start, env=environment, check=True, capture_output=True)
