@@ -333,10 +333,21 @@ def test_the_user_at_the_other_end_is_known():
         assert server._peer_uid(first) == os.getuid()
 
 
-def test_a_socket_path_too_long_is_refused_in_one_line(tmp_path):
-    env = {**os.environ, "GRADER_DAEMON_DIR": str(tmp_path / ("x" * 120))}
-    refused = grader(env, "daemon", "start")
-    assert refused.returncode == 2 and "too long for a Unix socket" in refused.stderr
+def test_a_folder_it_cannot_use_is_refused_in_one_line(tmp_path):
+    """A socket path too long for a Unix socket, a folder that cannot be made, a link (another
+    user may have made it): one line, exit 2, and `grader grade` does not use it."""
+    (tmp_path / "file").write_text("")
+    (tmp_path / "mine").mkdir(mode=0o700)
+    (tmp_path / "link").symlink_to(tmp_path / "mine")
+    for folder, words in (
+        (tmp_path / ("x" * 120), "too long for a Unix socket"),
+        (tmp_path / "file" / "d", "cannot make the daemon's folder"),
+        (tmp_path / "link", "is not private to you"),
+    ):
+        refused = grader({**os.environ, "GRADER_DAEMON_DIR": str(folder)}, "daemon", "start")
+        assert refused.returncode == 2 and words in refused.stderr, refused.stderr
+        assert len(refused.stderr.strip().splitlines()) == 1
+    assert not client.private(tmp_path / "link") and client.private(tmp_path / "mine")
 
 
 def test_the_answer_wait_follows_the_time_limit(monkeypatch):

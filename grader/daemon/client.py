@@ -38,9 +38,10 @@ def daemon_folder(environ: Any = os.environ) -> Path:
 
 
 def private(folder: Path) -> bool:
-    """Whether `folder` is this user's alone: no one else may answer or read a grading there."""
+    """Whether `folder` is this user's alone: no one else may answer or read a grading there (a
+    link is not: another user may have made it)."""
     try:
-        found = os.stat(folder)
+        found = os.lstat(folder)
     except OSError:
         return False
     return stat.S_ISDIR(found.st_mode) and found.st_uid == os.getuid() and not found.st_mode & 0o077

@@ -303,7 +303,11 @@ def prepare_folder(folder: Path) -> None:
     is one whose socket's path is longer than a Unix socket's address holds."""
     if len(str(folder / SOCKET).encode()) > 100:
         raise UsageError(f"the daemon's socket path is too long for a Unix socket: {folder / SOCKET}")
-    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as exc:
+        why = f"cannot make the daemon's folder {folder} ({exc.strerror}); set GRADER_DAEMON_DIR"
+        raise UsageError(why) from None
     if not private(folder):
         raise UsageError(
             f"{folder} is not private to you (another user may read or own it); "
