@@ -130,6 +130,14 @@ def test_the_installed_wheel_runs_on_its_own_data(venv, tmp_path):
     # The goldens were found and compared (none skipped), and something was checked.
     assert int(summary[1]) > 0 and int(summary[2]) == 0, result.stdout
 
+    # The bench on the wheel's corpus, its cold and resident rows included (its own daemon).
+    result = _run(
+        [str(venv / "bin" / "grader"), "bench", "--quick", "--out", str(tmp_path / "bench")], cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    table = (tmp_path / "bench" / "bench.md").read_text()
+    assert "| resident: `grader grade ex2.vert -e 2` after `grader daemon start`" in table
+
 
 def test_the_checkout_reads_its_own_folders():
     import grader.settings as settings
