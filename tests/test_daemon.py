@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from test_oneshot import _children_of
 
 from grader.daemon import client, server
 from grader.settings import Settings
@@ -239,13 +240,15 @@ def test_a_killed_daemon_or_one_not_private_leaves_the_grading_here(tmp_path):
         assert ran.returncode == 0 and "10 / 10" in ran.stdout and ran.stderr == ""
         assert grader(env, "daemon", "start", "--workers", "1").returncode == 0
         assert ping(env) is not None
-        folder.chmod(0o755)
         before = ping(env)["gradings"]
+        folder.chmod(0o755)
         assert grader(env, "grade", shader).returncode == 0
-        assert ping(env)["gradings"] == before
+        assert ping(env) is None  # nor asked by `status` or `stop`
         refused = grader(env, "daemon", "start")
         assert refused.returncode == 2 and "is not private to you" in refused.stderr
         assert len(refused.stderr.strip().splitlines()) == 1
+        folder.chmod(0o700)
+        assert ping(env)["gradings"] == before
     finally:
         folder.chmod(0o700)
         grader(env, "daemon", "stop")
@@ -355,3 +358,152 @@ def test_the_answer_wait_follows_the_time_limit(monkeypatch):
     assert client.answer_timeout_s(["grade", "x"]) == 7 * 40
     assert client.answer_timeout_s(["grade", "x", "--time-limit", "5"]) == 7 * 25
     assert client.answer_timeout_s(["grade", "x", "--time-limit=nope"]) == 7 * 40
+
+
+@pytest.fixture
+def own_daemon() -> Iterator[dict[str, str]]:
+    """A daemon of the test's own, with a 2 s time limit, and the variables that reach it."""
+    folder = short_folder()
+    env = {**os.environ, "GRADER_DAEMON_DIR": str(folder), "GRADER_TIME_LIMIT": "2"}
+    assert grader(env, "daemon", "start", "--workers", "2").returncode == 0
+    try:
+        yield env
+    finally:
+        grader(env, "daemon", "stop")
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def stopped_workers(env: dict[str, str]) -> list[int]:
+    """The daemon's two grading workers (the fork server's children), stopped (SIGSTOP): a job
+    handed to one waits until it is continued or killed."""
+    deadline = time.monotonic() + 30
+    while len(workers := [w for c in _children_of(ping(env)["pid"]) for w in _children_of(c)]) < 2:
+        assert time.monotonic() < deadline, "the daemon's workers did not start"
+        time.sleep(0.05)
+    for worker in workers:
+        os.kill(worker, signal.SIGSTOP)
+    return workers
+
+
+def test_a_daemon_stopped_by_a_signal_leaves_the_command_to_its_own_process(own_daemon, tmp_path):
+    """SIGTERM while a command waits for the daemon's workers: the daemon ends, and the
+    command, unanswered, is graded in its own process, never a silent success."""
+    stopped_workers(own_daemon)
+    pid = ping(own_daemon)["pid"]
+    command = subprocess.Popen(
+        [*GRADER, "grade", str(fresh_shader(tmp_path, 2))],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=own_daemon,
+    )
+    time.sleep(1.0)
+    os.kill(pid, signal.SIGTERM)
+    out, err = command.communicate(timeout=120)
+    assert command.returncode == 0 and "10 / 10" in out, err
+    assert grader(own_daemon, "daemon", "status").returncode == 1
+
+
+def test_a_caller_that_went_away_gets_no_files_written(own_daemon, tmp_path):
+    """The command's caller killed (Ctrl-C, a CI timeout) while the daemon grades: its command
+    stops there, as in its own process, so no report appears when the grading ends; the daemon
+    goes on."""
+    workers = stopped_workers(own_daemon)
+    fresh_shader(tmp_path, 2)
+    command = subprocess.Popen(
+        [*GRADER, "grade", "ex2.vert", "--out", "report.txt"], env=own_daemon, cwd=tmp_path
+    )
+    time.sleep(1.0)
+    command.kill()
+    command.wait()
+    time.sleep(0.5)
+    for worker in workers:
+        os.kill(worker, signal.SIGCONT)  # the grading ends now, for no one
+    ran = grader(own_daemon, "grade", str(fresh_shader(tmp_path / "next", 2)))
+    assert ran.returncode == 0 and "10 / 10" in ran.stdout
+    assert not (tmp_path / "report.txt").exists()
+    assert ping(own_daemon)["gradings"] == 1
+
+
+def test_what_the_caller_brings_is_the_commands(daemon, tmp_path):
+    """Standard input by another name, an ASCII terminal, a removed working folder, a umask,
+    a terminal's width: through the daemon as in the command's own process."""
+    shader = fresh_shader(tmp_path, 2)
+    text = shader.read_text()
+    for args, extra, stdin in (
+        (["grade", "./-", "-e", "2"], {}, text),
+        (["grade", str(shader), "--lang", "ca"], {"PYTHONIOENCODING": "ascii"}, None),
+        (["grade", "--help"], {"COLUMNS": "60"}, None),
+    ):
+        there = grader({**daemon, **extra}, *args, stdin=stdin)
+        here = grader({**alone(daemon), **extra}, *args, stdin=stdin)
+        assert (there.returncode, there.stdout, there.stderr) == (here.returncode, here.stdout, here.stderr)
+        assert there.returncode == 0 and there.stdout, there.stderr
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    removed = subprocess.run(
+        f"cd {gone} && rmdir {gone} && {sys.executable} -m grader grade {shader}",
+        shell=True,
+        capture_output=True,
+        text=True,
+        env=daemon,
+    )
+    assert removed.returncode == 0 and "10 / 10" in removed.stdout, removed.stderr
+    for where, env in (("there", daemon), ("here", alone(daemon))):
+        made = subprocess.run(
+            f"umask 077 && {sys.executable} -m grader grade {shader} --out {tmp_path / where}.txt",
+            shell=True,
+            env=env,
+        )
+        assert made.returncode == 0
+        assert (tmp_path / f"{where}.txt").stat().st_mode & 0o777 == 0o600
+
+
+def test_the_models_materials_are_the_courses_files(tmp_path):
+    """GRADER_MODEL elsewhere than the scenes: its .mtl edited makes the daemon stale."""
+    shutil.copytree(ROOT / "scenes" / "model", tmp_path / "model")
+    folder = short_folder()
+    env = {
+        **os.environ,
+        "GRADER_DAEMON_DIR": str(folder),
+        "GRADER_MODEL": str(tmp_path / "model" / "figure.obj"),
+    }
+    try:
+        assert grader(env, "daemon", "start", "--workers", "1").returncode == 0
+        shader = str(fresh_shader(tmp_path, 2))
+        assert grader(env, "grade", shader).returncode == 0 and ping(env)["gradings"] == 1
+        materials = tmp_path / "model" / "figure.mtl"
+        materials.write_text(materials.read_text() + "\n")
+        ran = grader(env, "grade", shader)
+        assert ran.returncode == 0 and "the course's files changed" in ran.stderr
+    finally:
+        grader(env, "daemon", "stop")
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def test_start_with_other_settings_than_the_running_daemons_is_refused(daemon):
+    refused = grader({**daemon, "GRADER_TIME_LIMIT": "5"}, "daemon", "start")
+    assert refused.returncode == 2 and "other settings (time_limit_s)" in refused.stderr
+    assert grader({**daemon, "GRADER_SEED": "5"}, "daemon", "start").returncode == 0  # a job's own
+
+
+def test_a_relative_daemon_folder_is_the_callers(tmp_path):
+    env = {**os.environ, "GRADER_DAEMON_DIR": "d"}
+    here = Path(tempfile.mkdtemp(prefix="gd-", dir="/tmp"))
+    try:
+        assert grader(env, "daemon", "start", "--workers", "1", cwd=here).returncode == 0
+        assert (here / "d" / client.SOCKET).exists()
+    finally:
+        grader(env, "daemon", "stop", cwd=here)
+        shutil.rmtree(here, ignore_errors=True)
+
+
+def test_an_editors_files_and_a_dangling_link_are_not_code(tmp_path, monkeypatch):
+    (tmp_path / "cli.py").write_text("x = 1\n")
+    monkeypatch.setattr(client, "PACKAGE", tmp_path)
+    before = client.code_fingerprint()
+    (tmp_path / ".#cli.py").symlink_to(tmp_path / "nowhere")
+    (tmp_path / "cli.py~").write_text("x = 0\n")
+    assert client.code_fingerprint() == before
+    (tmp_path / "cli.py").write_text("x = 22\n")
+    assert client.code_fingerprint() != before

@@ -31,7 +31,7 @@ def daemon_folder(environ: Any = os.environ) -> Path:
     """The folder of this user's daemon for this installation (this package, this Python):
     GRADER_DAEMON_DIR, else one in $XDG_RUNTIME_DIR or /tmp named by the user and installation."""
     if chosen := environ.get(FOLDER):
-        return Path(chosen)
+        return Path(chosen).absolute()
     installation = zlib.crc32(f"{PACKAGE}\0{sys.executable}".encode())
     base = environ.get("XDG_RUNTIME_DIR") or "/tmp"
     return Path(base) / f"glsl-grader-{os.getuid()}-{installation:08x}"
@@ -49,12 +49,17 @@ def private(folder: Path) -> bool:
 
 def code_fingerprint() -> str:
     """The installed grader's files as they are now (names, sizes, times): a daemon started on
-    other code must not answer for this one."""
+    other code must not answer for this one. An editor's hidden or backup files are not code."""
     entries = []
     for folder, subfolders, files in os.walk(PACKAGE):
-        subfolders[:] = sorted(d for d in subfolders if d != "__pycache__")
+        subfolders[:] = sorted(d for d in subfolders if d != "__pycache__" and not d.startswith("."))
         for name in files:
-            found = os.stat(os.path.join(folder, name))
+            if name.startswith(".") or name.endswith(("~", ".swp")):
+                continue
+            try:
+                found = os.lstat(os.path.join(folder, name))
+            except OSError:  # gone while walked
+                continue
             entries.append(f"{os.path.join(folder, name)}:{found.st_size}:{found.st_mtime_ns}")
     return f"{zlib.crc32(chr(10).join(sorted(entries)).encode()):08x}-{len(entries)}"
 
@@ -119,14 +124,19 @@ def run_in_daemon(args: list[str]) -> int | None:
     folder = daemon_folder()
     if not private(folder) or not os.path.exists(folder / SOCKET):
         return None
-    request = {
-        "command": "run",
-        "argv": args,
-        "cwd": os.getcwd(),
-        "env": {name: value for name, value in os.environ.items() if name.startswith("GRADER_")},
-        "code": code_fingerprint(),
-        "prog": _program_name(),
-    }
+    try:
+        request = {
+            "command": "run",
+            "argv": args,
+            "cwd": os.getcwd(),
+            "env": {name: value for name, value in os.environ.items() if name.startswith("GRADER_")},
+            "umask": _umask(),
+            "columns": _columns(),
+            "code": code_fingerprint(),
+            "prog": _program_name(),
+        }
+    except OSError:  # no working folder (removed under the shell): the command says so itself
+        return None
     timeout_s = answer_timeout_s(args)
     try:
         answer = exchange(folder, request, timeout_s)
@@ -140,13 +150,42 @@ def run_in_daemon(args: list[str]) -> int | None:
     except (OSError, ValueError):  # none listens, or it ended before answering: grade here
         return None
     except KeyboardInterrupt:  # as the command says it in its own process
-        print("Aborted!", file=sys.stderr)
+        print("\nAborted!", file=sys.stderr)
         return 1
     if answer.get("status") == "stale":
         print(f"grader: {answer.get('why', 'the resident grader stopped')}; grading here", file=sys.stderr)
     if answer.get("status") != "ran":
         return None
-    sys.stdout.write(answer["stdout"])
-    sys.stdout.flush()
-    sys.stderr.write(answer["stderr"])
+    _write(sys.stdout, answer["stdout"])
+    _write(sys.stderr, answer["stderr"])
     return int(answer["exit"])
+
+
+def _write(stream: Any, text: str) -> None:
+    """`text` on `stream`, in UTF-8 where the stream's own encoding cannot hold it (an ASCII
+    locale), as click writes the command's output in its own process."""
+    try:
+        stream.write(text)
+    except UnicodeEncodeError:
+        stream.flush()
+        stream.buffer.write(text.encode("utf-8"))
+    stream.flush()
+
+
+def _umask() -> int:
+    """This process's umask (to read it is to set it): the command's files are made with it."""
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
+
+
+def _columns() -> int | None:
+    """The width the command's help wraps to: COLUMNS, else the terminal's, as click finds it."""
+    try:
+        return int(os.environ["COLUMNS"])
+    except (KeyError, ValueError):
+        pass
+    try:
+        return os.get_terminal_size(sys.__stdout__.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        return None

@@ -39,9 +39,10 @@ def daemon_start(idle: float, workers: int | None) -> None:
     """Start the resident grader in the background (where none runs), and wait until it answers."""
     from grader.cli import GRADER_FAILED, check_teacher_files, command_settings
 
-    check_teacher_files(command_settings())
+    settings = command_settings()
+    check_teacher_files(settings)
     try:
-        about = server.start(idle, workers)
+        about = server.start(settings, idle, workers)
     except RuntimeError as exc:
         click.echo(f"grader: {exc}", err=True)
         sys.exit(GRADER_FAILED)
@@ -50,7 +51,7 @@ def daemon_start(idle: float, workers: int | None) -> None:
         return
     click.echo(
         f"grader daemon: running (pid {about['pid']}, {about['workers']} workers); it ends after "
-        f"{about['idle_s']:g} s without a grading, or with `grader daemon stop`"
+        f"{about['idle_s']:.10g} s without a grading, or with `grader daemon stop`"
     )
 
 
@@ -67,7 +68,7 @@ def daemon_stop() -> None:
     """Stop the resident grader."""
     about = server.stop(server.daemon_folder())
     if about is server.BUSY:
-        click.echo(f"grader: the resident grader did not stop within {server.STOP_S:g} s", err=True)
+        click.echo(f"grader: the resident grader did not stop within {server.STOP_S:.10g} s", err=True)
         sys.exit(1)
     click.echo(
         "grader daemon: not running" if about is None else f"grader daemon: stopped (pid {about['pid']})"
@@ -90,5 +91,5 @@ def daemon_status() -> None:
     click.echo(
         f"grader daemon: running (pid {about['pid']}, {about['workers']} workers, in {folder}){current}\n"
         f"  {about['gradings']} gradings, {about['declined']} left to their own process{declined}; "
-        f"ends after {about['idle_s']:g} s without a grading"
+        f"ends after {about['idle_s']:.10g} s without a grading"
     )

@@ -15,15 +15,17 @@ import io
 import json
 import logging
 import os
+import select
 import signal
 import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import Future
-from contextlib import contextmanager, redirect_stderr, redirect_stdout
+from contextlib import contextmanager, nullcontext, redirect_stderr, redirect_stdout
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -59,6 +61,31 @@ DECLINED = "declined"
 class Declined(BaseException):
     """The command is not the daemon's to run: its caller runs it. A BaseException, so that the
     command line's handlers of the grader's faults let it through."""
+
+
+class _Stopped(BaseException):
+    """The daemon was told to end by a signal (SIGTERM, Ctrl-C): the command in hand is left
+    unanswered, so that its caller grades it in its own process."""
+
+
+class _CallerGone(BaseException):
+    """The command's caller went away (Ctrl-C, killed): the command stops where it is, as it
+    would in its caller's process, and writes nothing more."""
+
+
+class _NoInput(io.TextIOBase):
+    """The standard input of a command the daemon runs: the caller's is not here to read, so a
+    command that reads it is its caller's to run."""
+
+    def read(self, size: int | None = -1) -> str:
+        raise Declined("the command reads its standard input")
+
+    def readline(self, size: int | None = -1) -> str:  # type: ignore[override]
+        raise Declined("the command reads its standard input")
+
+    @property
+    def buffer(self) -> Any:
+        raise Declined("the command reads its standard input")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,6 +150,8 @@ def course_fingerprint(settings: Settings) -> list[tuple[str, int, int]]:
         if root is None:
             continue
         paths = [root] if root.is_file() else sorted(p for p in root.rglob("*") if p.is_file())
+        if root == settings.model_path:  # its materials, which the figure's colours come from
+            paths += sorted(root.parent.glob("*.mtl"))
         for path in paths:
             about = path.stat()
             found.append((str(path), about.st_size, about.st_mtime_ns))
@@ -150,12 +179,14 @@ class Daemon:
         self.last_declined = ""
         self.pool: Any = None  # the WorkerPool, while it serves
         self._stopping = False
+        self._commanding = False  # a command runs: a caller gone interrupts it
 
     def serve(self) -> None:
         from grader.cli import check_teacher_files
         from grader.grading.pool import WorkerPool
 
         check_teacher_files(self.settings)  # once: a request then only sees whether they changed
+        signal.signal(signal.SIGUSR1, self._interrupt)
         with _locked(self.folder / LOCK), _listening(self.folder / SOCKET) as listener:
             with WorkerPool(self.settings, self.workers, warm=True) as pool:
                 self.pool = pool
@@ -172,6 +203,35 @@ class Daemon:
                     with connection:
                         self._answer(connection)
 
+    def _interrupt(self, signum: int, frame: Any) -> None:
+        if self._commanding:  # else the command has ended already: nothing to stop
+            raise _CallerGone
+
+    @contextmanager
+    def _while_caller_waits(self, connection: socket.socket) -> Iterator[None]:
+        """Runs a command while its caller waits for it: should the caller go away, the command
+        is interrupted (SIGUSR1, `_interrupt`), as Ctrl-C would interrupt it in its own process."""
+        done = threading.Event()
+
+        def watch() -> None:
+            poller = select.poll()
+            poller.register(connection, select.POLLHUP)
+            while not done.is_set():
+                if poller.poll(100):  # the caller closed its end: it is gone
+                    if not done.is_set():
+                        signal.pthread_kill(threading.main_thread().ident or 0, signal.SIGUSR1)
+                    return
+
+        watcher = threading.Thread(target=watch, name="caller-watch", daemon=True)
+        self._commanding = True
+        watcher.start()
+        try:
+            yield
+        finally:
+            self._commanding = False
+            done.set()
+            watcher.join()
+
     def _answer(self, connection: socket.socket) -> None:
         if _peer_uid(connection) != os.getuid():
             logger.warning("a connection from another user was closed unanswered")
@@ -180,7 +240,7 @@ class Daemon:
             connection.settimeout(READ_S)
             request = json.loads(read_all(connection))
             connection.settimeout(None)
-            answer = self._handle(request)
+            answer = self._handle(request, connection)
         except (OSError, ValueError) as exc:
             logger.warning("a request could not be read: %s", exc)
             return
@@ -192,7 +252,7 @@ class Daemon:
         except OSError as exc:  # the caller gave up waiting
             logger.warning("an answer could not be sent: %s", exc)
 
-    def _handle(self, request: dict[str, Any]) -> dict[str, Any]:
+    def _handle(self, request: dict[str, Any], connection: socket.socket | None = None) -> dict[str, Any]:
         """The answer to a request: stop, ping, or run a command (unless the daemon is stale)."""
         command = request.get("command")
         if command == "stop":
@@ -207,7 +267,8 @@ class Daemon:
             self._stopping = True
             what = "the grader's code" if request.get("code") != self.code else "the course's files"
             return {"status": "stale", "why": f"{what} changed since the resident grader started; it stopped"}
-        return self._run(request["argv"], request["cwd"], request["env"], request.get("prog", "grader"))
+        with self._while_caller_waits(connection) if connection is not None else nullcontext():
+            return self._run(request)
 
     def about(self) -> dict[str, Any]:
         return {
@@ -220,22 +281,30 @@ class Daemon:
             "gradings": self.gradings,
             "declined": self.declined,
             "last_declined": self.last_declined,
+            "settings": self.settings.model_dump(mode="json"),
         }
 
-    def _run(self, argv: list[str], cwd: str, environ: dict[str, str], prog: str) -> dict[str, Any]:
-        """Runs `grader ARGV` as the caller's process would, on this daemon's workers."""
+    def _run(self, request: dict[str, Any]) -> dict[str, Any]:
+        """Runs `grader ARGV` as the caller's process would (its folder, variables, umask and
+        terminal width), on this daemon's workers."""
         from grader.cli import main
 
+        argv = request["argv"]
         if argv[:1] != ["grade"]:
             return {"status": DECLINED, "why": "the resident grader runs `grader grade` only"}
         out, err = io.StringIO(), io.StringIO()
         status: Any = 0
         try:
-            with _in_folder(cwd), _streams(out, err):
-                resident = Resident(self.settings, self.pool, environ)
-                main.main(args=argv, prog_name=prog, obj=resident, standalone_mode=True)
+            with _as_caller(request), _streams(out, err):
+                resident = Resident(self.settings, self.pool, request["env"])
+                main.main(
+                    args=argv, prog_name=request.get("prog", "grader"), obj=resident, standalone_mode=True
+                )
         except SystemExit as exc:
             status = exc.code
+        except _CallerGone:
+            logger.info("the caller went away: its command was stopped")
+            return {"status": "gone"}
         except Declined as exc:
             self.declined += 1
             self.last_declined = str(exc)
@@ -272,13 +341,24 @@ def _listening(path: Path) -> Iterator[socket.socket]:
 
 
 @contextmanager
-def _in_folder(folder: str) -> Iterator[None]:
-    before = os.getcwd()
-    os.chdir(folder)
+def _as_caller(request: dict[str, Any]) -> Iterator[None]:
+    """The caller's working folder, umask and terminal width (COLUMNS, which click's help
+    reads), for the time of its command."""
+    before, mask, columns = os.getcwd(), os.umask(int(request.get("umask", 0o022))), os.environ.get("COLUMNS")
+    if request.get("columns"):
+        os.environ["COLUMNS"] = str(request["columns"])
+    else:
+        os.environ.pop("COLUMNS", None)
     try:
+        os.chdir(request["cwd"])
         yield
     finally:
         os.chdir(before)
+        os.umask(mask)
+        if columns is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = columns
 
 
 @contextmanager
@@ -288,7 +368,7 @@ def _streams(out: TextIO, err: TextIO) -> Iterator[None]:
     handler = logging.StreamHandler(err)
     handler.setLevel(logging.WARNING)  # as Python's own last resort writes them in a command
     root = logging.getLogger()
-    stdin, sys.stdin = sys.stdin, io.StringIO()
+    stdin, sys.stdin = sys.stdin, _NoInput()
     root.addHandler(handler)
     try:
         with redirect_stdout(out), redirect_stderr(err):
@@ -322,7 +402,9 @@ command at a time, and a grading can take its time limit."""
 
 def ask(folder: Path, command: str, timeout_s: float = 30.0) -> dict[str, Any] | None:
     """The daemon's answer to `command` (ping, stop); BUSY where it did not answer within
-    `timeout_s`; None where none listens in `folder`."""
+    `timeout_s`; None where none listens in `folder`, or it is not private (then none is ours)."""
+    if not private(folder):
+        return None
     try:
         return exchange(folder, {"command": command}, timeout_s)
     except TimeoutError:
@@ -339,24 +421,48 @@ def run(idle_s: float = IDLE_S, workers: int | None = None) -> None:
     prepare_folder(folder)
     start_fork_server()  # before any thread of this process: its workers' imports, beside ours
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     daemon = Daemon(folder, idle_s, workers)
     os.chdir("/")  # its settings' paths are absolute; a command runs in its caller's folder
-    daemon.serve()
+
+    def stopped(signum: int, frame: Any) -> None:
+        raise _Stopped
+
+    signal.signal(signal.SIGTERM, stopped)
+    signal.signal(signal.SIGINT, stopped)
+    try:
+        daemon.serve()
+    except _Stopped:
+        logger.info("stopped by a signal")
 
 
-def start(idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
-    """Starts the daemon of this user and installation, detached, unless one runs already with
-    this code; returns its ping answer. Raises UsageError for a folder that is not private, and
-    RuntimeError, with its log's end, when it does not come up."""
+def start(settings: Settings, idle_s: float = IDLE_S, workers: int | None = None) -> dict[str, Any]:
+    """Starts the daemon of this user and installation with `settings`, detached, unless one
+    runs already with this code; returns its ping answer. Raises UsageError for a folder that is
+    not private or one whose daemon has other settings, and RuntimeError, with its log's end,
+    when it does not come up."""
     folder = daemon_folder()
     prepare_folder(folder)
     running = ask(folder, "ping")
-    if running is BUSY or (running is not None and running.get("code") == code_fingerprint()):
-        return running
-    if running is not None:  # started on other code: it must not answer for this one
-        stop(folder)
-    command = [sys.executable, "-m", "grader", "daemon", "run", "--idle", f"{idle_s:g}"]
+    if running is not None and running is not BUSY and running.get("code") != code_fingerprint():
+        stop(folder)  # started on other code: it must not answer for this one
+        running = None
+    if running is BUSY or running is None:
+        return running or _spawn(folder, idle_s, workers)
+    wanted = absolute(settings).model_dump(mode="json")
+    other = sorted(
+        k for k, v in running["settings"].items() if wanted.get(k) != v and k not in ("seed", "lang")
+    )
+    if other:
+        raise UsageError(
+            f"a resident grader runs already with other settings ({', '.join(other)}); "
+            "`grader daemon stop` it first"
+        )
+    return running
+
+
+def _spawn(folder: Path, idle_s: float, workers: int | None) -> dict[str, Any]:
+    """Starts `grader daemon run` detached, and returns its first answer."""
+    command = [sys.executable, "-m", "grader", "daemon", "run", "--idle", repr(idle_s)]
     if workers:
         command += ["--workers", str(workers)]
     with open(folder / LOG, "ab") as log:
