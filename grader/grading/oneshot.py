@@ -131,12 +131,16 @@ def _child(settings: Settings, jobs: list[GradeJob], writing: Connection, parent
         for job in jobs:
             try:
                 writing.send(grade_job(grader, job))
+            except BrokenPipeError:
+                raise
             except Exception as exc:
                 try:
                     writing.send(exc)
                 except Exception:  # an exception that does not pickle: its text
                     writing.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
                 break
+    except BrokenPipeError:  # the command is gone (interrupted): there is no one to answer
+        code = 1
     except Exception:
         logging.getLogger(__name__).exception("the grading child failed")
         code = 1  # the parent answers the job as a died worker's, with this status
