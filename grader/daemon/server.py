@@ -211,16 +211,14 @@ class Daemon:
     def _while_caller_waits(self, connection: socket.socket) -> Iterator[None]:
         """Runs a command while its caller waits for it: should the caller go away, the command
         is interrupted (SIGUSR1, `_interrupt`), as Ctrl-C would interrupt it in its own process."""
-        done = threading.Event()
+        wake, woken = os.pipe()  # the watcher's poll ends at once when the command does
 
         def watch() -> None:
             poller = select.poll()
             poller.register(connection, select.POLLHUP)
-            while not done.is_set():
-                if poller.poll(100):  # the caller closed its end: it is gone
-                    if not done.is_set():
-                        signal.pthread_kill(threading.main_thread().ident or 0, signal.SIGUSR1)
-                    return
+            poller.register(wake, select.POLLIN)
+            if any(fd == connection.fileno() for fd, _ in poller.poll()):  # the caller closed its end
+                signal.pthread_kill(threading.main_thread().ident or 0, signal.SIGUSR1)
 
         watcher = threading.Thread(target=watch, name="caller-watch", daemon=True)
         self._commanding = True
@@ -229,8 +227,10 @@ class Daemon:
             yield
         finally:
             self._commanding = False
-            done.set()
+            os.write(woken, b"x")
             watcher.join()
+            os.close(wake)
+            os.close(woken)
 
     def _answer(self, connection: socket.socket) -> None:
         if _peer_uid(connection) != os.getuid():
@@ -267,8 +267,12 @@ class Daemon:
             self._stopping = True
             what = "the grader's code" if request.get("code") != self.code else "the course's files"
             return {"status": "stale", "why": f"{what} changed since the resident grader started; it stopped"}
-        with self._while_caller_waits(connection) if connection is not None else nullcontext():
-            return self._run(request)
+        try:
+            with self._while_caller_waits(connection) if connection is not None else nullcontext():
+                return self._run(request)
+        except _CallerGone:  # raised by `_interrupt`, in the command or as it ends
+            logger.info("the caller went away: its command was stopped")
+            return {"status": "gone"}
 
     def about(self) -> dict[str, Any]:
         return {
@@ -302,9 +306,6 @@ class Daemon:
                 )
         except SystemExit as exc:
             status = exc.code
-        except _CallerGone:
-            logger.info("the caller went away: its command was stopped")
-            return {"status": "gone"}
         except Declined as exc:
             self.declined += 1
             self.last_declined = str(exc)
