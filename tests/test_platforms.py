@@ -108,6 +108,16 @@ def test_prairielearn(shape: Shape, tmp_path):
         assert data["gradable"] is True and data["score"] == 1.0 and data["tests"]
     else:
         assert data["gradable"] is False and data["format_errors"] and data["tests"] == []
+        return
+    # Without -e: the same files, on the same exercises, as the other ways in find.
+    result = cli("grade", str(student), "--format", "prairielearn", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert {int(t["name"].split(":")[0].removeprefix("Exercise ")) for t in data["tests"]} == exercises_of(
+        shape.graded
+    )
+    for file in shape.graded:
+        assert f"{file}: " in data["output"]
 
 
 @pytest.mark.slow
